@@ -38,6 +38,12 @@ SI units inside; km/h only at the edges (tables, plots, command line).
 Compiled code (numba) caches its machine code in a folder named after a hash
 of every source file of ``lib`` (:func:`numba_cache_dir`), set here before
 any compiled function is defined: an edit anywhere in ``lib`` recompiles.
+
+The BLAS library is held to one thread (:func:`limit_blas_threads`): the
+workbook's linear algebra is on 5x5 matrices, where a threaded BLAS only
+spins; measured on 2 busy cores, one calibration took 104 ms with OpenBLAS's
+threads and 6.7 ms without. Parallel work runs in processes (joblib) and in
+numba's own threads instead.
 """
 
 import hashlib
@@ -104,4 +110,15 @@ def _configure_numba_cache():
         config.CACHE_DIR = folder
 
 
+def limit_blas_threads():
+    """One BLAS thread, in this process and in the workers it starts (whenever numpy was imported)."""
+    for var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    if "numpy" in sys.modules:  # loaded before lib: its BLAS read the environment already
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(limits=1, user_api="blas")
+
+
 _configure_numba_cache()
+limit_blas_threads()

@@ -87,15 +87,24 @@ def cmd_diagnose(args):
     accidents, vehicles = _load(args)
     _require_null_tables(args.bootstrap)
     diag = diagnose(
-        accidents, vehicles, n_boot=args.bootstrap, seed=args.seed, n_jobs=args.jobs, progress=True
+        accidents,
+        vehicles,
+        n_boot=args.bootstrap,
+        seed=args.seed,
+        n_jobs=args.jobs,
+        progress=True,
+        prior_none=args.prior_none,
+        credible_level=args.credible_level,
+        power=not args.no_power,
     )
     if args.json:
         print_json(diag.to_json())
         return 0
     print(diag.summary())
-    print(f"detection: max LRT {diag.statistic:.2f} over the menu ({diag.null_statistics.size} null tables)")
-    if diag.indistinguishable_from:
-        print("indistinguishable from:", ", ".join(diag.indistinguishable_from))
+    print(
+        f"detection: log summed Bayes factor {diag.statistic:.2f}, p = {diag.p_value:.3f} "
+        f"({diag.null_statistics.size} of at most {diag.n_bootstrap_max} null tables)"
+    )
     print(diag.ranking.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
     return 0
 
@@ -199,6 +208,14 @@ def build_parser():
     p.add_argument("--bootstrap", type=int, default=39, help="null tables for the detection test")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=1, help="local workers for the bootstrap (-1: all cores)")
+    p.add_argument(
+        "--prior-none",
+        type=float,
+        default=None,
+        help="prior probability of no effect (default: an equal share)",
+    )
+    p.add_argument("--credible-level", type=float, default=0.9, help="level of the credible set and limits")
+    p.add_argument("--no-power", action="store_true", help="skip the power of the design (faster)")
     p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("synth", help="synthetic accident table with a withheld effect")

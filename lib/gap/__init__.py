@@ -28,13 +28,19 @@ centred on the mode of each accident's integrand.
 The gap is measured out of sample: each accident is left out, the shared
 parameters are fitted on the others, and its observations are predicted;
 each post-impact distance from the other car's and the reported speed, and
-the reported speed from both distances. A candidate effect (:mod:`lib.gap.effects`)
-is named when (1) the largest likelihood-ratio statistic over the whole menu
-exceeds what parametric-bootstrap null tables from the fitted baseline
-produce (a Monte Carlo test of the family: its false-alarm rate holds across
-the menu), and (2) it improves the out-of-sample log score. Effects whose fit
-comes within the 90 % chi-square point of the best are reported as
-indistinguishable from it rather than guessed between.
+the reported speed from both distances.
+
+Which candidate effect (:mod:`lib.gap.effects`) explains it is answered with
+probabilities: each model's marginal likelihood under stated priors (each
+shared parameter uniform over its plausible range, each magnitude over its
+realistic range), the posterior over the baseline and the menu, by phase and
+by car, and the credible set, which keeps every effect the data cannot tell
+from the baseline. A point answer is named by a stated rule: the detection's
+statistic (the menu's summed Bayes factors) must exceed what null tables from
+the fitted baseline produce (a Monte Carlo test at 5 %, family-wise), and the
+named effect is the most probable one. The power of the design says what the
+table could have seen, and the gap is remeasured with the model chosen inside
+each fold, so that the share removed carries no selection bias.
 
 Modules, in the order the method runs:
 
@@ -42,47 +48,48 @@ Modules, in the order the method runs:
 ``design``      an accident table as the diagnosis sees it (arrays, SI units)
 ``_kernels``    all compiled code: the reduced model and its marginal likelihood
 ``likelihood``  the readable API of the kernels: parameters, forward model, likelihood, predictions
-``fitting``     calibration within the published ranges (:mod:`lib.ranges`), profile intervals
-``detect``      test statistics and the parametric-bootstrap calibration of the detection
-``crossval``    the gap out of sample (leave one out)
-``diagnosis``   the decision and its report (:func:`diagnose`, :class:`Diagnosis`)
+``fitting``     maximum-likelihood calibration within the published ranges (:mod:`lib.ranges`)
+``evidence``    marginal likelihood of each model: Laplace over the shared parameters, quadrature
+                over the magnitude, Bayes factors
+``posterior``   posterior probabilities of the models, by phase and car, the credible set
+``detect``      the detection's statistic and its bootstrap calibration; the point answer
+``crossval``    the gap out of sample (leave one out; nested: the model chosen inside each fold)
+``power``       what the design could have seen: power per effect, accidents needed
+``diagnosis``   the whole answer and its report (:func:`diagnose`, :class:`Diagnosis`)
 ``synth``       synthetic tables with a withheld effect (the full simulation as truth)
+``rates``       rates and their intervals (Wilson, detection curves, paired ratios)
+``yardstick``   the semi-oracle that knows the friction spread and the distance noise
 ``campaign``    the diagnosis run blind on many synthetic tables, scored against the truth
 """
 
-from lib.gap import campaign, effects, synth
-from lib.gap.crossval import CrossValidation, cross_validate, folds, share_removed
+from lib.gap import campaign, effects, synth, yardstick
+from lib.gap.crossval import CrossValidation, cross_validate, cross_validate_menu, folds, share_removed
 from lib.gap.design import Design, design_from_table
 from lib.gap.detect import (
     ALPHA,
+    NullBank,
     bootstrap_null,
     critical_value,
+    decide,
     efficient_scores,
     fit_menu,
-    influential_cases,
     lrt,
     lrt_shares,
     score_statistics,
     signatures,
 )
-from lib.gap.diagnosis import (
-    DISTINCT_LRT,
-    Diagnosis,
-    breakdown,
-    decide,
-    diagnose,
-    localise,
-    parameter_edges,
-    where_it_lies,
-)
+from lib.gap.diagnosis import Diagnosis, breakdown, diagnose, localise, parameter_edges, where_it_lies
+from lib.gap.evidence import Evidence, importance_log_z, menu_evidence
 from lib.gap.fitting import INTERVAL_LEVEL, Fit, bounds, fit, fit_nested, null_magnitude, profile_interval
 from lib.gap.likelihood import Params, forward, loglik, loglik_and_grad, predict, speed_posterior
+from lib.gap.posterior import CREDIBLE_LEVEL, ModelPosterior, model_posterior, prior_shares
+from lib.gap.power import design_power
 from lib.ranges import BASE, PHYSICAL, PLAUSIBLE, START
 
 __all__ = [
     "ALPHA",
     "BASE",
-    "DISTINCT_LRT",
+    "CREDIBLE_LEVEL",
     "INTERVAL_LEVEL",
     "PHYSICAL",
     "PLAUSIBLE",
@@ -90,7 +97,10 @@ __all__ = [
     "CrossValidation",
     "Design",
     "Diagnosis",
+    "Evidence",
     "Fit",
+    "ModelPosterior",
+    "NullBank",
     "Params",
     "bootstrap_null",
     "bounds",
@@ -98,8 +108,10 @@ __all__ = [
     "campaign",
     "critical_value",
     "cross_validate",
+    "cross_validate_menu",
     "decide",
     "design_from_table",
+    "design_power",
     "diagnose",
     "effects",
     "efficient_scores",
@@ -108,15 +120,18 @@ __all__ = [
     "fit_nested",
     "folds",
     "forward",
-    "influential_cases",
+    "importance_log_z",
     "localise",
     "loglik",
     "loglik_and_grad",
     "lrt",
     "lrt_shares",
+    "menu_evidence",
+    "model_posterior",
     "null_magnitude",
     "parameter_edges",
     "predict",
+    "prior_shares",
     "profile_interval",
     "score_statistics",
     "share_removed",
@@ -124,4 +139,5 @@ __all__ = [
     "speed_posterior",
     "synth",
     "where_it_lies",
+    "yardstick",
 ]

@@ -66,6 +66,11 @@ G_VALUE = 0
 G_GRAD = 1
 N_GRAD = 1 + N_PARAMS
 
+# What the likelihood kernel differentiates: nothing, the shared parameters, or also the magnitude.
+GRAD_NONE = 0
+GRAD_SHARED = 1
+GRAD_ALL = 2
+
 FRICTION_DROP_SPEED_MPS = 10.0
 """``speed_friction``'s magnitude is the relative fall of friction at this sliding speed. [m/s]"""
 
@@ -304,11 +309,13 @@ def node_kernel(code, th, rows, speeds, work, pcoll, mode_cache):
 
 
 @numba.njit(cache=True)
-def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, with_grad):
-    """Per-accident log-likelihood and (``with_grad``) its gradient, in ``out`` (n, N_GRAD).
+def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, grad_mode):
+    """Per-accident log-likelihood and its gradient, in ``out`` (n, N_GRAD).
 
     ``out[:, G_VALUE]`` is the value, ``out[:, G_GRAD:]`` the gradient in the
-    ``P_*`` order (mu_icy, mu_snowy, tau, e0, sigma_d, magnitude).
+    ``P_*`` order (mu_icy, mu_snowy, tau, e0, sigma_d, magnitude): none of it
+    under ``GRAD_NONE``, the shared parameters' under ``GRAD_SHARED`` (the
+    magnitude's left 0: half the cost), all of it under ``GRAD_ALL``.
 
     The quadrature nodes are held where the value puts them: the derivative
     of the quadrature with fixed nodes (the nodes only move the approximation
@@ -328,6 +335,8 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, wit
     th_e[P_E0] = th[P_E0] + he
     th_h = th.copy()  # the magnitude moved by h_magnitude
     th_h[P_MAGNITUDE] = th[P_MAGNITUDE] + h_magnitude
+    with_grad = grad_mode != GRAD_NONE
+    magnitude_grad = grad_mode == GRAD_ALL and code != EFFECT_NONE
     for i in range(speeds.shape[0]):
         row = rows[i]
         d1obs = row[A_D1]
@@ -363,7 +372,7 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, wit
                 phi = math.exp(-0.5 * a * a - _LOG_SQRT_2PI)
                 n_med += LEGENDRE_W[k] * (-phi / (tau * median))
                 n_tau += LEGENDRE_W[k] * (-phi * a / tau)
-                if code != EFFECT_NONE:
+                if magnitude_grad:
                     mu_ch = point(code, th_h, row, v, 0.0)[0]
                     if mu_ch > 0.0:
                         p_h = collision_probability(mu_ch, log_median, tau)
@@ -388,7 +397,7 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, wit
                 base_obs = obs_logp(d1obs, d1, se) + obs_logp(d2obs, d2, se)
                 if math.isfinite(pe[2]) and math.isfinite(pe[3]):
                     g_e0 += w * (obs_logp(d1obs, pe[2], se) + obs_logp(d2obs, pe[3], se) - base_obs) / he
-                if code != EFFECT_NONE:
+                if magnitude_grad:
                     lw_h = log_integrand(code, th_h, row, v, tc + _SQRT2 * st * HERMITE_X[j])[0]
                     if math.isfinite(lw_h):
                         g_mag += w * (lw_h - work[W_LI, k, j]) / h_magnitude
@@ -442,3 +451,21 @@ def forward_kernel(code, th, rows, speed, z, out):
         r = point(code, th, rows[i], speed[i], z[i])
         for k in range(5):
             out[k, i] = r[k]
+
+
+@numba.njit(cache=True, parallel=True)
+def loglik_many_kernel(code, ths, rows, speeds, out):
+    """Total log-likelihood of the design at many parameter vectors ``ths`` (m, N_PARAMS): ``out`` (m,).
+
+    For integration over the parameters (brute-force references, quadrature in several
+    dimensions); parallel over the parameter vectors.
+    """
+    n = rows.shape[0]
+    for m in numba.prange(ths.shape[0]):
+        cache = np.full(n, math.nan)
+        one = np.zeros((n, N_GRAD))
+        loglik_grad_kernel(code, ths[m], rows, speeds, cache, one, 1e-6, GRAD_NONE)
+        total = 0.0
+        for i in range(n):
+            total += one[i, G_VALUE]
+        out[m] = total

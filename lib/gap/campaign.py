@@ -3,9 +3,16 @@
 Each run draws a truth (base parameters from their plausible ranges, one
 effect or none, a magnitude from the effect's realistic range, sometimes 1.5
 times the assumed noise, sometimes an effect outside the menu), generates a
-table through the recording process (:mod:`lib.synth`), and diagnoses it
-(:mod:`lib.gap`) without being told anything. The summary scores the
-diagnosis against the withheld truth.
+table through the recording process (:mod:`lib.gap.synth`), and diagnoses it
+(:mod:`lib.gap`) without being told anything but the campaign's own share of
+null runs as the prior of ``none`` (the posterior's calibration is measured
+against the campaign's mixture, so the prior must be the mixture's). The same
+table goes to the semi-oracle (:mod:`lib.gap.yardstick`). The summary scores
+both against the withheld truth: false alarms, right effects, the credible
+set's coverage and size, the posterior's calibration (reliability, expected
+calibration error), the magnitude intervals' coverage and width, the
+simulation-based calibration of the true effect's magnitude (ranks of the
+truth in its posterior), and the diagnosis' accuracy over the semi-oracle's.
 
 Runs are independent and carry their own seeds (spawned from one
 ``SeedSequence``): results are identical for a given seed whatever the
@@ -19,12 +26,14 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import minimize
+from scipy.stats import chi2
 
-from lib.gap import effects
+from lib.gap import effects, yardstick
 from lib.gap.crossval import cross_validate
 from lib.gap.diagnosis import diagnose
-from lib.gap.fitting import fit_nested, profile_interval
+from lib.gap.fitting import fit_nested
+from lib.gap.posterior import expected_calibration_error
+from lib.gap.rates import logistic_points, paired_ratio, wilson
 from lib.gap.synth import Truth, table_from_truth
 from lib.parallel import run_parallel
 from lib.ranges import CAMPAIGN_DRAWS
@@ -91,30 +100,33 @@ def plan(n_runs=200, seed=0, n=18):
     return specs
 
 
+def prior_none_of(specs):
+    """The prior of ``none`` a campaign implies: its share of null runs among the runs in the menu."""
+    in_menu = [s for s in specs if s.effect == "none" or s.effect in effects.MENU]
+    return sum(s.effect == "none" for s in in_menu) / len(in_menu)
+
+
+MODELS = ("none", *effects.MENU)
+PIT_BINS = 10
+
+
 def run_one(args):
-    """Generate one table from its withheld truth and diagnose it blind."""
-    spec, accidents, vehicles, n_boot = args
+    """Generate one table from its withheld truth, diagnose it blind, and ask the semi-oracle."""
+    spec, accidents, vehicles, n_boot, prior_none, oracle_threshold = args
     table, _ = table_from_truth(accidents, vehicles, spec.truth, n=spec.n, seed=spec.seed)
-    diag = diagnose(table, vehicles, n_boot=n_boot, seed=spec.seed + 1, full_ranking=False)
+    diag = diagnose(
+        table,
+        vehicles,
+        n_boot=n_boot,
+        seed=spec.seed + 1,
+        full_ranking=False,
+        prior_none=prior_none,
+        power=False,
+    )
+    post = diag.posterior
     true_spec = effects.MENU.get(spec.effect)
-    true_cv = None
-    true_interval = (np.nan, np.nan, np.nan)
-    if true_spec is not None:
-        # Scoring only (the diagnosis was blind): the true effect fitted whether or not it was named,
-        # its out-of-sample gap and its 90 % profile interval (the unconditional coverage).
-        true_fit = diag.fits[spec.effect]
-        if true_fit.gated:
-            true_fit = fit_nested(diag.design, diag.fits["none"], spec.effect)
-            true_cv = cross_validate(diag.design, true_fit)
-        else:
-            true_cv = (
-                diag.cv[spec.effect] if spec.effect in diag.cv else cross_validate(diag.design, true_fit)
-            )
-        if diag.effect == spec.effect:  # named: the diagnosis has its interval already
-            low, high = diag.magnitude["low"], diag.magnitude["high"]
-        else:
-            low, high = profile_interval(diag.design, spec.effect, true_fit)
-        true_interval = (true_fit.params.magnitude, low, high)
+    in_menu = spec.effect == "none" or true_spec is not None
+    credible = diag.credible_set()
     row = {
         "run": spec.run,
         "n": spec.n,
@@ -122,7 +134,7 @@ def run_one(args):
         "true_magnitude": spec.magnitude,
         "noise_scale": spec.noise_scale,
         "true_phase": effects.get(spec.effect).phase if spec.effect != "none" else None,
-        "in_menu": spec.effect == "none" or true_spec is not None,
+        "in_menu": in_menu,
         "diagnosed": diag.effect,
         "indistinguishable_from": ",".join(diag.indistinguishable_from),
         "rests_on": ",".join(str(c) for c in diag.rests_on),
@@ -130,26 +142,60 @@ def run_one(args):
         "detected": diag.detected,
         "p_value": diag.p_value,
         "statistic": diag.statistic,
+        "null_tables": int(diag.null_statistics.size),
+        **{f"posterior_{k}": post.probabilities[k] for k in MODELS},
+        "credible_set": ",".join(credible),
+        "set_size": len(credible),
+        "truth_in_set": (spec.effect in credible) if in_menu else np.nan,
         "gap_before_m": diag.gap_before_m,
         "gap_after_m": diag.gap_after_m,
+        "gap_nested_m": diag.gap_after_nested_m,
         "noise_floor_m": diag.noise_floor_m,
+        "baseline_floor_m": diag.baseline_floor_m,
         "magnitude": diag.magnitude["value"] if diag.magnitude else np.nan,
         "low": diag.magnitude["low"] if diag.magnitude else np.nan,
         "high": diag.magnitude["high"] if diag.magnitude else np.nan,
-        "true_fit_magnitude": true_interval[0],
-        "true_fit_low": true_interval[1],
-        "true_fit_high": true_interval[2],
-        "gap_true_effect_m": true_cv.gap_m() if true_cv is not None else np.nan,
-        "floor_true_effect_m": true_cv.floor_m() if true_cv is not None else np.nan,
         **{f"truth_{k}": v for k, v in asdict(spec.truth).items() if k in BASE_RANGES},
     }
+    if true_spec is not None:
+        # Scoring only (the diagnosis was blind): the true effect's posterior magnitude, whether or not
+        # it was named, and its out-of-sample gap when fitted.
+        low, median, high = post.interval(spec.effect)
+        true_fit = diag.fits[spec.effect]
+        if true_fit.gated:
+            true_fit = fit_nested(diag.design, diag.fits["none"], spec.effect)
+        true_cv = diag.cv[spec.effect] if spec.effect in diag.cv else cross_validate(diag.design, true_fit)
+        row.update(
+            {
+                "true_low": low,
+                "true_median": median,
+                "true_high": high,
+                "true_upper": post.upper_limit(spec.effect),
+                "true_pit": post.evidences[spec.effect].cdf(spec.magnitude),
+                "gap_true_effect_m": true_cv.gap_m(),
+                "floor_true_effect_m": true_cv.floor_m(),
+            }
+        )
+    oracle = yardstick.semi_oracle(table, vehicles, spec.truth, prior_none=prior_none)
+    row["oracle_diagnosed"] = yardstick.oracle_decision(oracle, oracle_threshold)
+    row["oracle_statistic"] = oracle.statistic
+    row["oracle_posterior_true"] = oracle.probabilities.get(spec.effect, np.nan)
     return row
 
 
 def run_campaign(
-    accidents, vehicles, n_runs=200, seed=0, n_boot=19, n=18, n_jobs=1, scheduler=None, progress=True
+    accidents,
+    vehicles,
+    n_runs=200,
+    seed=0,
+    n_boot=19,
+    n=18,
+    n_jobs=1,
+    scheduler=None,
+    progress=True,
+    oracle_tables=100,
 ):
-    """Run a campaign; returns one row per run (truth beside diagnosis).
+    """Run a campaign; returns one row per run (truth beside diagnosis and semi-oracle).
 
     Parameters
     ----------
@@ -160,7 +206,7 @@ def run_campaign(
     seed : int
         Seed of the plan; each run carries its own spawned seed.
     n_boot : int
-        Null tables of each run's detection test.
+        Null tables each run's detection may draw.
     n : int
         Accidents per table (a multiple of the source's keeps its design).
     n_jobs : int
@@ -168,56 +214,48 @@ def run_campaign(
     scheduler : str, optional
         Dask scheduler address.
     progress : bool
+    oracle_tables : int
+        Null tables the semi-oracle's threshold is set on (seeded apart from the runs).
 
     Returns
     -------
     pandas.DataFrame
-        One row per run: the withheld truth beside the diagnosis.
+        One row per run; ``attrs`` holds the prior of ``none`` told to the diagnosis and
+        the semi-oracle's threshold.
     """
     specs = plan(n_runs, seed, n)
-    items = [(s, accidents, vehicles, n_boot) for s in specs]
+    prior_none = prior_none_of(specs)
+    threshold, _ = yardstick.calibrate(accidents, vehicles, oracle_tables, seed=seed, n=n, n_jobs=n_jobs)
+    items = [(s, accidents, vehicles, n_boot, prior_none, threshold) for s in specs]
     rows = run_parallel(
         run_one, items, n_jobs=n_jobs, scheduler=scheduler, progress="campaign" if progress else None
     )
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    out.attrs["prior_none"] = prior_none
+    out.attrs["oracle_threshold"] = threshold
+    return out
 
 
 def outcome(row):
-    """What a run concluded: ``none``, an effect, or ``indistinguishable``."""
-    if row["diagnosed"] == "none":
-        return "none"
-    return "indistinguishable" if row["indistinguishable_from"] else row["diagnosed"]
+    """What a run concluded: ``none`` or an effect (the point answer)."""
+    return row["diagnosed"]
 
 
-def wilson(successes, trials, z=1.96):
-    """Wilson score interval of a proportion (95 % by default); (nan, nan) without trials."""
-    if trials == 0:
-        return (float("nan"), float("nan"))
-    p = successes / trials
-    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
-    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
-    return (float(centre - half), float(centre + half))
+def _rate(mask):
+    """Share, count, runs and Wilson interval of a boolean selection."""
+    mask = np.asarray(mask, bool)
+    return float(mask.mean()) if mask.size else np.nan, wilson(int(mask.sum()), int(mask.size))
 
 
-def _logistic_points(x, y, levels=(0.5, 0.9)):
-    """Magnitudes at which a logistic fit of y (0/1) on x reaches each level (NaN if not reached)."""
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    if len(x) < 4 or y.min() == y.max():
-        return [np.nan] * len(levels)
-
-    def nll(theta):
-        a, b = theta
-        z = a + b * x
-        return np.sum(np.logaddexp(0, z) - y * z) + 1e-4 * (a * a + b * b)
-
-    res = minimize(nll, [0.0, 1.0 / (np.ptp(x) + 1e-9)], method="Nelder-Mead")
-    a, b = res.x
-    out = []
-    for level in levels:
-        m = (np.log(level / (1 - level)) - a) / b if b > 0 else np.nan
-        out.append(float(m) if np.isfinite(m) and x.min() <= m <= x.max() else np.nan)
-    return out
+def pit_histogram(pit, bins=PIT_BINS):
+    """Counts of the truth's posterior ranks (PIT) in equal bins, and a chi-square p of uniformity."""
+    pit = np.asarray(pit, float)
+    pit = pit[np.isfinite(pit)]
+    counts = np.histogram(np.clip(pit, 0.0, 1.0), bins=bins, range=(0.0, 1.0))[0]
+    if pit.size == 0:
+        return counts, np.nan
+    expected = pit.size / bins
+    return counts, float(chi2.sf(np.sum((counts - expected) ** 2 / expected), bins - 1))
 
 
 def summarize(results):
@@ -232,12 +270,15 @@ def summarize(results):
     -------
     dict
         ``metrics`` (rates [-] with Wilson intervals), ``confusion`` (truth x outcome
-        counts), ``per_effect`` (per menu effect) and ``results`` (the runs with outcomes).
+        counts), ``per_effect`` (per menu effect: right rates, the credible set, the
+        magnitudes' intervals, the ranks, the semi-oracle), ``reliability`` (the
+        binned posterior against the truth), ``pit`` (rank histograms per effect) and
+        ``results`` (the runs with outcomes).
     """
     r = results.copy()
     r["outcome"] = r.apply(outcome, axis=1)
     menu = list(effects.MENU)
-    labels = ["none", *menu, "indistinguishable"]
+    labels = ["none", *menu]
     truths = ["none", *menu, *effects.OUTSIDE_MENU]
     confusion = pd.crosstab(r["true_effect"], r["outcome"]).reindex(
         index=truths, columns=labels, fill_value=0
@@ -246,70 +287,92 @@ def summarize(results):
     null_normal = null[null["noise_scale"] == 1.0]
     null_high = null[null["noise_scale"] > 1.0]
     r["right"] = r["outcome"] == r["true_effect"]
+    r["oracle_right"] = r["oracle_diagnosed"] == r["true_effect"]
     r["detected_any"] = r["diagnosed"] != "none"
     eff = r[r["true_effect"].isin(menu)]
-    strong_rows, effect_rows = [], []
+    in_menu = r[r["in_menu"].astype(bool)]
+    # Reliability: every model's posterior against whether it was the truth, over runs in the menu.
+    probs = np.concatenate([in_menu[f"posterior_{k}"].to_numpy() for k in MODELS])
+    hits = np.concatenate([(in_menu["true_effect"] == k).to_numpy() for k in MODELS])
+    ece, reliability = expected_calibration_error(probs, hits)
+    strong_rows, effect_rows, pits = [], [], {}
     for eid in menu:
         part = eff[eff["true_effect"] == eid]
         lo, hi = effects.get(eid).realistic
         strong_rows.append(part[part["true_magnitude"] >= lo + (hi - lo) * 2 / 3])
+        m50, m90 = logistic_points(part["true_magnitude"], part["detected_any"])
+        r50, r90 = logistic_points(part["true_magnitude"], part["right"])
+        covered = (part["true_low"] <= part["true_magnitude"]) & (part["true_magnitude"] <= part["true_high"])
+        counts, p_uniform = pit_histogram(part["true_pit"])
+        pits[eid] = counts
+        ratio = paired_ratio(part["right"], part["oracle_right"], seed=len(effect_rows))
         right = part[part["right"]]
-        error = right["magnitude"] - right["true_magnitude"]
-        m50, m90 = _logistic_points(part["true_magnitude"], part["detected_any"])
-        r50, r90 = _logistic_points(part["true_magnitude"], part["right"])
         effect_rows.append(
             {
                 "effect": eid,
                 "runs": int(len(part)),
-                "right": float(part["right"].mean()),
-                "detected": float(part["detected_any"].mean()),
-                "magnitude_bias": float(error.mean()),
-                "magnitude_sd": float(error.std()),
+                "right": float(part["right"].mean()) if len(part) else np.nan,
+                "detected": float(part["detected_any"].mean()) if len(part) else np.nan,
+                "set_coverage": float(part["truth_in_set"].mean()) if len(part) else np.nan,
+                "set_size": float(part["set_size"].mean()) if len(part) else np.nan,
+                "interval_coverage": float(covered.mean()) if len(part) else np.nan,
+                "interval_width": float((part["true_high"] - part["true_low"]).mean())
+                if len(part)
+                else np.nan,
+                "pit_uniform_p": p_uniform,
+                "magnitude_bias": float((right["magnitude"] - right["true_magnitude"]).mean()),
                 "detect_m50": m50,
                 "detect_m90": m90,
                 "right_m50": r50,
                 "right_m90": r90,
+                "oracle_right": float(part["oracle_right"].mean()) if len(part) else np.nan,
+                "ratio_to_oracle": ratio["ratio"],
+                "ratio_low": ratio["low"],
+                "ratio_high": ratio["high"],
+                "ours_only": ratio["ours_only"],
+                "oracle_only": ratio["reference_only"],
             }
         )
     strong = pd.concat(strong_rows)
-    named_right = eff[eff["right"]]
-    covered = (named_right["low"] <= named_right["true_magnitude"]) & (
-        named_right["true_magnitude"] <= named_right["high"]
-    )
-    covered_all = (eff["true_fit_low"] <= eff["true_magnitude"]) & (
-        eff["true_magnitude"] <= eff["true_fit_high"]
-    )
     alarms = int((null_normal["diagnosed"] != "none").sum())
     localised = eff[eff["diagnosed"] != "none"]
+    named_right = eff[eff["right"]]
     gap_ratio = (eff["gap_true_effect_m"] / eff["floor_true_effect_m"]).median()
-    null_gap_ratio = (null_normal["gap_before_m"] / null_normal["noise_floor_m"]).median()
+    null_gap_ratio = (null_normal["gap_before_m"] / null_normal["baseline_floor_m"]).median()
+    coverage, coverage_interval = _rate(in_menu["truth_in_set"].astype(bool))
+    covered_all = (eff["true_low"] <= eff["true_magnitude"]) & (eff["true_magnitude"] <= eff["true_high"])
+    null_size = null["set_size"].mean() if len(null) else np.nan
     metrics = {
         "runs": int(len(r)),
         "null_runs": int(len(null)),
-        "false_alarm_interval_95": wilson(alarms, len(null_normal)),
-        "test_rejection_rate_null": float(null_normal["detected"].mean()) if len(null_normal) else np.nan,
+        "prior_none": results.attrs.get("prior_none", np.nan),
+        "oracle_threshold": results.attrs.get("oracle_threshold", np.nan),
         "false_alarm_rate_null": float((null_normal["diagnosed"] != "none").mean())
         if len(null_normal)
         else np.nan,
+        "false_alarm_interval_95": wilson(alarms, len(null_normal)),
         "false_alarm_rate_null_high_noise": float((null_high["diagnosed"] != "none").mean())
         if len(null_high)
+        else np.nan,
+        "false_alarm_rate_all_null": float((null["diagnosed"] != "none").mean()) if len(null) else np.nan,
+        "oracle_false_alarm_rate_null": float((null_normal["oracle_diagnosed"] != "none").mean())
+        if len(null_normal)
         else np.nan,
         "right_effect_strong": float(strong["outcome"].eq(strong["true_effect"]).mean())
         if len(strong)
         else np.nan,
         "right_effect_realistic": float(eff["right"].mean()) if len(eff) else np.nan,
-        "indistinguishable_share": float(eff["outcome"].eq("indistinguishable").mean())
-        if len(eff)
-        else np.nan,
+        "oracle_right_effect_realistic": float(eff["oracle_right"].mean()) if len(eff) else np.nan,
         "phase_localisation": float((localised["phase"] == localised["true_phase"]).mean())
         if len(localised)
         else np.nan,
-        "coverage_90": float(covered.mean()) if len(covered) else np.nan,
-        "coverage_runs": int(len(covered)),
-        "coverage_interval_95": wilson(int(covered.sum()), len(covered)),
-        "coverage_90_all_effect_runs": float(covered_all.mean()) if len(covered_all) else np.nan,
-        "coverage_all_runs": int(len(covered_all)),
-        "coverage_all_interval_95": wilson(int(covered_all.sum()), len(covered_all)),
+        "credible_set_coverage": coverage,
+        "credible_set_coverage_interval_95": coverage_interval,
+        "credible_set_runs": int(len(in_menu)),
+        "credible_set_size_null": float(null_size),
+        "expected_calibration_error": ece,
+        "interval_coverage_90_all_effect_runs": float(covered_all.mean()) if len(covered_all) else np.nan,
+        "interval_coverage_all_interval_95": wilson(int(covered_all.sum()), len(covered_all)),
         "magnitude_bias_relative": float(
             (
                 (named_right["magnitude"] - named_right["true_magnitude"]) / named_right["true_magnitude"]
@@ -321,7 +384,18 @@ def summarize(results):
         "null_gap_over_floor": float(null_gap_ratio),
     }
     per_effect = pd.DataFrame(effect_rows)
-    return {"metrics": metrics, "confusion": confusion, "per_effect": per_effect, "results": r}
+    for eid in ("struck_rolling", "restitution_speed"):
+        metrics[f"ratio_to_oracle_{eid}"] = float(per_effect.set_index("effect").loc[eid, "ratio_to_oracle"])
+    return {
+        "metrics": metrics,
+        "confusion": confusion,
+        "per_effect": per_effect,
+        "reliability": pd.DataFrame(reliability),
+        "pit": pd.DataFrame(
+            pits, index=[f"{k / PIT_BINS:.1f}-{(k + 1) / PIT_BINS:.1f}" for k in range(PIT_BINS)]
+        ),
+        "results": r,
+    }
 
 
 TARGETS = {key: target.text for key, target in of_scope("campaign").items()}

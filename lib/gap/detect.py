@@ -1,15 +1,23 @@
 """Detection: is there more gap than noise, and which candidate effect could explain it.
 
-Test statistics (the likelihood-ratio statistic of each menu effect against
-the baseline, gated by the sign of its efficient score) and their
-calibration by a parametric bootstrap of null tables simulated from the
-fitted baseline through the generator's recording process.
+The detection's statistic is the log of the menu's summed Bayes factors
+against the baseline (:attr:`lib.gap.posterior.ModelPosterior.statistic`),
+calibrated by a parametric bootstrap: null tables simulated from the fitted
+baseline through the generator's recording process (braking distances
+measured with noise too), drawn one after another and stopped as soon as the
+answer is settled (Besag & Clifford 1991, Biometrika 78(2) 301-304), so that
+a clearly null table costs a few null tables and a clear detection the full
+number. The point answer is then a rule on the posterior (:func:`decide`).
+
+Beside it, for the ranking and the "where it lies" probes: maximum-likelihood
+fits of every effect nested in the baseline, their likelihood-ratio statistics
+and efficient scores.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -18,12 +26,15 @@ from lib.gap import effects
 from lib.gap.design import design_from_table
 from lib.gap.fitting import Fit, fit, fit_box, fit_nested, null_magnitude
 from lib.gap.likelihood import loglik, loglik_and_grad
+from lib.gap.posterior import model_posterior
 from lib.gap.synth import Truth, design_from_accidents, simulate_table
 from lib.parallel import run_parallel
 from lib.ranges import BASE
 
 ALPHA = 0.05
 """Family-wise false-alarm rate of the detection."""
+ABSORBED = 1e-6
+"""An effect keeping less than this share of its information is absorbed by the shared parameters."""
 
 
 def _free(box, x, grad=None):
@@ -82,11 +93,15 @@ def score_statistics(design, base, menu=None):
     rows = []
     for eid, (g, r) in efficient_scores(design, base, menu).items():
         eff_info, total_info = r @ r, g @ g
+        retained = eff_info / total_info if total_info > 0 else 0.0
+        # An effect the shared parameters absorb leaves a residual of round-off: its z is noise.
+        absorbed = retained < ABSORBED
         rows.append(
             {
                 "effect": eid,
-                "z": r.sum() / math.sqrt(eff_info) if eff_info > 0 else 0.0,
-                "retained_information": eff_info / total_info if total_info > 0 else 0.0,
+                "z": float("nan") if absorbed else r.sum() / math.sqrt(eff_info),
+                "retained_information": retained,
+                "absorbed": bool(absorbed),
             }
         )
     return pd.DataFrame(rows)
@@ -112,7 +127,7 @@ def fit_menu(design, menu=None, base=None, scores=None):
     z = dict(zip(scores["effect"], scores["z"], strict=True))
     fits = {"none": base}
     for eid in menu:
-        if effects.get(eid).lower >= null_magnitude(eid) and z[eid] <= 0:
+        if effects.get(eid).lower >= null_magnitude(eid) and not z[eid] > 0:  # NaN: absorbed
             start = replace(base.params, effect=eid, magnitude=null_magnitude(eid))
             fits[eid] = Fit(start, base.loglik, True, 0, gated=True)
         else:
@@ -159,19 +174,6 @@ def lrt_shares(design, fits, effect):
     return 2.0 * (loglik(fits[effect].params, design) - loglik(fits["none"].params, design))
 
 
-def influential_cases(design, fits, effect, statistic, null_statistics):
-    """Cases whose own share of the named effect's likelihood ratio carries the detection.
-
-    The likelihood-ratio statistic is a sum over accidents; an accident whose
-    share (:func:`lrt_shares`), taken away, leaves the statistic at or below
-    the test's critical value is one the verdict rests on (a check of
-    influence, not a refit).
-    """
-    share = lrt_shares(design, fits, effect)
-    critical = critical_value(null_statistics)
-    return tuple(int(c) for c, s in zip(design.case, share, strict=True) if statistic - s <= critical)
-
-
 def signatures(design, base, menu=None):
     """Cosines between effects' signatures once the shared parameters are refitted.
 
@@ -203,27 +205,116 @@ def signatures(design, base, menu=None):
     return pd.DataFrame(mat, index=names, columns=names)
 
 
-def _null_statistic(args):
+@dataclass(frozen=True)
+class NullBank:
+    """The detection's statistic on null tables simulated from the fitted baseline.
+
+    Attributes
+    ----------
+    statistics : array
+        The statistic on each null table drawn, in order. [nats]
+    log_bf : list of dict
+        Each null table's log Bayes factors against the baseline (for decisions
+        and the power of the design).
+    n_max : int
+        The null tables the test allows; fewer were drawn when the answer settled early.
+    observed : float
+        The data's statistic the bank was drawn against. [nats]
+    """
+
+    statistics: np.ndarray
+    log_bf: list
+    n_max: int
+    observed: float
+
+    @property
+    def complete(self):
+        return self.statistics.size == self.n_max
+
+    @property
+    def exceed(self):
+        """Null statistics at or above the data's."""
+        return int(np.sum(self.statistics >= self.observed))
+
+    def p_value(self):
+        """Monte Carlo p-value; Besag & Clifford's ``h / k`` when the draw stopped early."""
+        if self.complete:
+            return float((1.0 + self.exceed) / (self.n_max + 1.0))
+        return float(self.exceed / self.statistics.size)
+
+    def critical(self, alpha=ALPHA):
+        """The statistic a table must exceed to be detected (needs the complete bank)."""
+        return critical_value(self.statistics, alpha) if self.complete else float("nan")
+
+
+def stop_count(n_max, alpha=ALPHA):
+    """Null statistics at or above the data's that settle 'not detected' (``floor(alpha (n + 1))``)."""
+    return int(math.floor(alpha * (n_max + 1) + 1e-9))
+
+
+def null_table_posterior(args):
+    """The statistic and the log Bayes factors on one null table (a picklable task)."""
     accidents, vehicles, base_params, seed_seq = args
     rng = np.random.default_rng(seed_seq)
-    truth = Truth(**{k: getattr(base_params, k) for k in BASE}, sigma_braking=0.0)
+    truth = Truth(**{k: getattr(base_params, k) for k in BASE})  # braking distances recorded with noise too
     table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
     d = design_from_table(table, vehicles)
-    return max(lrt(fit_menu(d, base=fit(d, start=base_params))).values())
+    post = model_posterior(d, fit(d, start=base_params).params)
+    return post.statistic, post.log_bf
 
 
-def bootstrap_null(accidents, vehicles, base, n_boot, seed, n_jobs=1, progress=False):
-    """Max-over-menu likelihood-ratio statistics of null tables simulated from the fitted baseline.
+def bootstrap_null(
+    accidents, vehicles, base, observed, n_max, seed, n_jobs=1, stop_early=True, progress=False
+):
+    """The :class:`NullBank` of a table: null tables drawn until the detection is settled.
 
-    Each null table keeps the design (surfaces, cars, reported speeds, braking
-    distances) and draws friction, true speeds and recorded distances from the
-    fitted baseline through the generator's recording process (:mod:`lib.gap.synth`).
+    Parameters
+    ----------
+    accidents, vehicles : pandas.DataFrame
+        The table (its design is kept: surfaces, cars, reported speeds, braking distances).
+    base : Fit
+        The fitted baseline the null tables are drawn from.
+    observed : float
+        The data's statistic. [nats]
+    n_max : int
+        Null tables allowed (the p-value is at least ``1 / (n_max + 1)``).
+    seed : int
+    n_jobs : int
+        Local workers; the tables are drawn in chunks and the result is the same
+        whatever their number (each table has its own seed, the stop is decided in order).
+    stop_early : bool
+        Stop once ``stop_count`` null statistics reach the data's (the answer is
+        then "not detected" whatever follows); False draws all (the power of the
+        design needs the complete bank).
 
     Returns
     -------
-    array, shape (n_boot,)
+    NullBank
     """
-    seeds = np.random.SeedSequence(seed).spawn(n_boot)
-    items = [(accidents, vehicles, base.params, ss) for ss in seeds]
+    seeds = np.random.SeedSequence(seed).spawn(n_max)
+    h = stop_count(n_max)
+    chunk = max(4, 2 * (n_jobs if n_jobs > 0 else 2))
+    stats, bfs = [], []
     bar = "null tables" if progress else None
-    return np.array(run_parallel(_null_statistic, items, n_jobs=n_jobs, progress=bar))
+    for start in range(0, n_max, chunk):
+        items = [(accidents, vehicles, base.params, ss) for ss in seeds[start : start + chunk]]
+        for statistic, log_bf in run_parallel(null_table_posterior, items, n_jobs=n_jobs, progress=bar):
+            stats.append(statistic)
+            bfs.append(log_bf)
+            if stop_early and sum(v >= observed for v in stats) >= max(h, 1):
+                return NullBank(np.array(stats), bfs, n_max, float(observed))
+    return NullBank(np.array(stats), bfs, n_max, float(observed))
+
+
+def decide(posterior, p_value, alpha=ALPHA):
+    """The point answer: the most probable effect, when the detection fires and it beats ``none``.
+
+    The rule on the posterior: the test on the summed Bayes factors holds the
+    family-wise false-alarm rate at ``alpha`` whatever the prior of ``none``;
+    then the effect named is the one the posterior puts first among the menu,
+    provided it is also more probable than the baseline under the stated prior.
+    """
+    if not p_value <= alpha:
+        return "none"
+    best = posterior.best_effect()
+    return best if posterior.probabilities[best] >= posterior.probabilities["none"] else "none"

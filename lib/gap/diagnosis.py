@@ -2,27 +2,34 @@
 
 (The module is ``diagnosis`` rather than ``diagnose`` so that :func:`diagnose`, which
 ``lib.gap`` exports, does not shadow it in the package namespace.)
+
+The answer is graded: the posterior probability of every model (the baseline
+and each candidate effect), by phase and by car, the credible set, what the
+data rule out (each magnitude's upper limit), what the design could have seen
+(its power), and a point answer named by a stated rule whose false alarms are
+held at 5 % (:func:`lib.gap.detect.decide`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from scipy.stats import chi2
 
 from lib.gap import effects
-from lib.gap.crossval import cross_validate, share_removed
+from lib.gap.crossval import cross_validate, cross_validate_menu, share_removed
 from lib.gap.design import Design, design_from_table
-from lib.gap.detect import ALPHA, bootstrap_null, fit_menu, influential_cases, lrt, score_statistics
-from lib.gap.fitting import INTERVAL_LEVEL, fit, fit_nested, profile_interval
+from lib.gap.detect import ALPHA, bootstrap_null, decide, fit_menu, lrt, score_statistics
+from lib.gap.fitting import fit, fit_nested
 from lib.gap.likelihood import Params
+from lib.gap.posterior import CREDIBLE_LEVEL, indistinguishable, model_posterior
+from lib.gap.power import N_POWER, design_power
 from lib.ranges import BASE, PLAUSIBLE
 
-DISTINCT_LRT = float(chi2.ppf(0.90, 1))
-"""2.706: candidates whose fits are closer than this are indistinguishable."""
+UNSEEN_POWER = 0.5
+"""An effect the design names less often than this at the top of its range is one it cannot see."""
 
 
 @dataclass(frozen=True)
@@ -39,44 +46,92 @@ class Diagnosis:
     gap_before_m: float = float("nan")
     gap_after_m: float = float("nan")
     noise_floor_m: float = float("nan")
+    baseline_floor_m: float = float("nan")
+    gap_after_nested_m: float = float("nan")
+    gap_after_averaged_m: float = float("nan")
     magnitude: dict | None = None
     indistinguishable_from: tuple = ()
-    rests_on: tuple = ()  # cases without whose own contribution the named effect would not be detected
+    rests_on: tuple = ()  # cases without which the statistic falls to the critical value
+    posterior: object = field(default=None, repr=False)  # lib.gap.posterior.ModelPosterior
+    credible_level: float = CREDIBLE_LEVEL
+    power: dict | None = field(default=None, repr=False)
+    n_bootstrap_max: int = 0
     ranking: pd.DataFrame = field(default=None, repr=False)
     scores: pd.DataFrame = field(default=None, repr=False)
     baseline: Params = None
     fits: dict = field(default=None, repr=False)
     cv: dict = field(default=None, repr=False)
+    nested: object = field(default=None, repr=False)  # lib.gap.crossval.NestedCrossValidation
     parameters: pd.DataFrame = field(default=None, repr=False)
     probes: pd.DataFrame | None = field(default=None, repr=False)
     design: Design = field(default=None, repr=False)
 
     @property
     def gap_removed(self):
-        """Share of the out-of-sample gap the named effect removes. [-]"""
-        return share_removed(self.gap_before_m, self.gap_after_m)
+        """Share of the out-of-sample gap the model chosen inside each fold removes. [-]"""
+        return share_removed(self.gap_before_m, self.gap_after_nested_m)
+
+    @property
+    def probabilities(self):
+        """``{model: posterior probability}``."""
+        return self.posterior.probabilities
+
+    def credible_set(self):
+        return self.posterior.credible_set(self.credible_level)
+
+    def upper_limits(self):
+        """Each effect's magnitude upper limit at the credible level (if it acts)."""
+        return {k: self.posterior.upper_limit(k, self.credible_level) for k in effects.MENU}
+
+    def unseen(self):
+        """Effects this design names less than half the time at the top of their ranges (power)."""
+        if not self.power:
+            return []
+        return [k for k, v in self.power.items() if v["at_top"] < UNSEEN_POWER]
 
     def summary(self):
         """The one-paragraph verdict (notebook 07, the command line and the report's index print it)."""
-        m = self.magnitude
-        text = f"Sim-to-real diagnosis of the {self.design.n} accidents: named effect '{self.effect}'"
-        if m:
-            text += (
-                f" ({m['name']} {m['value']:.3f} {m['unit']}, {100 * m['level']:.0f} % "
-                f"[{m['low']:.3f}, {m['high']:.3f}])"
-            )
+        p = self.probabilities
+        ranked = [k for k, _ in self.posterior.ranked()]
+        first = ranked[0]
+        text = f"Sim-to-real diagnosis of the {self.design.n} accidents: "
+        if self.detected:
+            text += f"the baseline does not reproduce them (detection p = {self.p_value:.3f}"
+        else:
+            text += f"no effect is detected (detection p = {self.p_value:.3f}"
         text += (
-            f", detection p = {self.p_value:.3f}; out-of-sample rest-position gap {self.gap_before_m:.2f} m "
-            f"-> {self.gap_after_m:.2f} m ({self.gap_removed:.0%} removed), "
-            f"noise floor {self.noise_floor_m:.2f} m"
+            f"; out-of-sample rest-position gap {self.gap_before_m:.2f} m against the baseline's own "
+            f"noise floor of {self.baseline_floor_m:.2f} m). "
         )
+        text += f"Most probable: {first} ({p[first]:.2f})"
+        if self.effect != "none":
+            m = self.magnitude
+            text += (
+                f"; named: {self.effect}, {m['name']} {m['value']:.3g} {m['unit']} "
+                f"[{m['low']:.3g}, {m['high']:.3g}] ({100 * self.credible_level:.0f} % credible)"
+            )
+            if self.indistinguishable_from:
+                text += f", hardly distinguishable from {', '.join(self.indistinguishable_from)}"
+        text += f". {100 * self.credible_level:.0f} % credible set: {', '.join(self.credible_set())}."
+        unseen = self.unseen()
+        if unseen:
+            text += (
+                f" This design cannot see {', '.join(unseen)} (named less than half the time at the top "
+                "of their realistic ranges): their posterior stays near their prior share."
+            )
+        if np.isfinite(self.gap_after_nested_m):
+            text += (
+                f" Gap with the model chosen inside each fold {self.gap_after_nested_m:.2f} m "
+                f"(model average {self.gap_after_averaged_m:.2f} m)"
+            )
+            if self.effect != "none":
+                text += f"; noise floor with {self.effect} {self.noise_floor_m:.2f} m"
+            text += "."
         if self.rests_on:
             text += (
-                f"; the detection rests on case(s) {', '.join(map(str, self.rests_on))} alone: without it "
-                "nothing is named (not robust)."
+                f" The detection rests on case(s) {', '.join(map(str, self.rests_on))}: without it the "
+                "statistic falls to the critical value (not robust)."
             )
-        else:
-            text += "."
         return text
 
     def to_json(self):
@@ -92,13 +147,31 @@ class Diagnosis:
             "statistic": self.statistic,
             "alpha": ALPHA,
             "n_bootstrap": int(self.null_statistics.size),
+            "n_bootstrap_max": int(self.n_bootstrap_max),
             "gap_before_m": self.gap_before_m,
             "gap_after_m": self.gap_after_m,
+            "gap_after_nested_m": self.gap_after_nested_m,
+            "gap_after_averaged_m": self.gap_after_averaged_m,
             "gap_removed": self.gap_removed,
             "noise_floor_m": self.noise_floor_m,
+            "baseline_noise_floor_m": self.baseline_floor_m,
             "magnitude": self.magnitude,
             "indistinguishable_from": list(self.indistinguishable_from),
             "rests_on_cases": [int(c) for c in self.rests_on],
+            "posterior": dict(self.probabilities),
+            "prior": dict(self.posterior.prior),
+            "log_bayes_factors": self.posterior.log_bf,
+            "credible_set": self.credible_set(),
+            "credible_level": self.credible_level,
+            "phase_posterior": self.posterior.phase_posterior(),
+            "vehicle_posterior": self.posterior.vehicle_posterior(),
+            "upper_limits": self.upper_limits(),
+            "power": None
+            if self.power is None
+            else {
+                k: {key: v[key] for key in ("at_top", "magnitude_50", "magnitude_90", "accidents_for_90")}
+                for k, v in self.power.items()
+            },
             "ranking": self.ranking.to_dict(orient="records"),
             "gap_by_observable": {
                 "striking_rest_m": {"before": _rms(cvb["d1_err"]), "after": _rms(named["d1_err"])},
@@ -150,28 +223,6 @@ def parameter_edges(design, base, tol=0.01):
     return pd.DataFrame(rows)
 
 
-def decide(ranking, detected):
-    """The named effect and the effects it cannot be told apart from.
-
-    ``ranking``: one row per candidate with its out-of-sample ``score`` gain
-    over the baseline and its likelihood-ratio statistic ``lrt``. The best
-    candidate is named when the detection test fired and it improves the
-    out-of-sample score. A candidate whose likelihood-ratio statistic is within
-    the 90 % point of chi-square(1) below the best one's, or above it (the fit
-    in sample prefers it while the out-of-sample score prefers the best), is
-    indistinguishable from it on this table.
-    """
-    if not detected or ranking.empty:
-        return "none", ()
-    order = ranking.sort_values(["score", "lrt"], ascending=False)
-    best = order.iloc[0]
-    if not best["score"] > 0:
-        return "none", ()
-    close = order.iloc[1:]
-    close = close[best["lrt"] - close["lrt"] < DISTINCT_LRT]
-    return best["effect"], tuple(close["effect"])
-
-
 def localise(effect, indistinguishable=()):
     """Phase and car of a diagnosis: those shared by every effect it could be."""
     if effect == "none":
@@ -183,7 +234,18 @@ def localise(effect, indistinguishable=()):
 
 
 def diagnose(
-    accidents, vehicles, n_boot=39, seed=0, probes=False, n_jobs=1, full_ranking=True, progress=False
+    accidents,
+    vehicles,
+    n_boot=39,
+    seed=0,
+    probes=False,
+    n_jobs=1,
+    full_ranking=True,
+    progress=False,
+    prior_none=None,
+    credible_level=CREDIBLE_LEVEL,
+    power=True,
+    n_power=N_POWER,
 ):
     """The sim-to-real diagnosis of an accident table (see :mod:`lib.gap`).
 
@@ -192,20 +254,29 @@ def diagnose(
     accidents, vehicles : pandas.DataFrame
         From :func:`lib.data.load_accidents` and :func:`lib.data.load_vehicles`.
     n_boot : int
-        Null tables of the detection test; the p-value is at least
+        Null tables the detection may draw; the p-value is at least
         ``1 / (n_boot + 1)``, so below 19 the test at 5 % cannot reject (the
         command line refuses that).
     seed : int
-        Seed of the null tables.
+        Seed of the null tables (and of the power's tables).
     probes : bool
         Also fit one free factor per phase and car ("where it lies").
     n_jobs : int
-        Local workers for the null tables (-1: all cores).
+        Local workers for the null and the power tables (-1: all cores).
     full_ranking : bool
-        ``False`` cross-validates the candidates only when the detection test
-        fires (the campaign's economy; the decision is the same).
+        ``False`` cross-validates the models only when the detection fires
+        (the campaign's economy; the point answer is the same).
     progress : bool
         A text progress bar over the null tables (on stderr).
+    prior_none : float, optional
+        Prior probability of the baseline (default an equal share with each
+        effect); the detection does not depend on it, the posterior does.
+    credible_level : float
+        Level of the credible set, the upper limits and the intervals.
+    power : bool
+        Also measure the design's power (draws every null table and
+        ``2 n_power`` tables per effect).
+    n_power : int
 
     Returns
     -------
@@ -216,17 +287,27 @@ def diagnose(
     scores = score_statistics(design, base)
     fits = fit_menu(design, base=base, scores=scores)
     stats = lrt(fits)
-    statistic = float(max(stats.values()))
-    null = bootstrap_null(accidents, vehicles, base, n_boot, seed, n_jobs=n_jobs, progress=progress)
-    p_value = float((1.0 + np.sum(null >= statistic)) / (n_boot + 1.0))
+    post = model_posterior(design, base.params, prior_none=prior_none)
+    bank = bootstrap_null(
+        accidents,
+        vehicles,
+        base,
+        post.statistic,
+        n_boot,
+        seed,
+        n_jobs=n_jobs,
+        stop_early=not power,
+        progress=progress,
+    )
+    p_value = bank.p_value()
     detected = p_value <= ALPHA
-    cv = {"none": cross_validate(design, base)}
+    effect = decide(post, p_value)
+    indist = indistinguishable(post.probabilities, effect)
+    nested = None
     if detected or full_ranking:
-        for eid in effects.MENU:
-            # An effect left at its null is the baseline itself: same out-of-sample result.
-            cv[eid] = (
-                replace(cv["none"], effect=eid) if fits[eid].gated else cross_validate(design, fits[eid])
-            )
+        cv, nested = cross_validate_menu(design, fits, prior_none=prior_none)
+    else:
+        cv = {"none": cross_validate(design, base)}
     base_score = cv["none"].score
     z = dict(zip(scores["effect"], scores["z"], strict=True))
     rows = []
@@ -237,49 +318,70 @@ def diagnose(
                 "effect": eid,
                 "phase": spec.phase,
                 "vehicle": spec.vehicle,
+                "posterior": post.probabilities[eid],
+                "log_bf": post.evidences[eid].log_bf,
                 "score": cv[eid].score - base_score if eid in cv else np.nan,
                 "lrt": stats[eid],
                 "z": float(z[eid]),
                 "gap_after_m": cv[eid].gap_m() if eid in cv else np.nan,
                 "magnitude": fits[eid].params.magnitude,
+                "upper_limit": post.upper_limit(eid, credible_level),
             }
         )
-    ranking = pd.DataFrame(rows).sort_values(["score", "lrt"], ascending=False).reset_index(drop=True)
-    effect, indist = decide(ranking, detected)
+    ranking = pd.DataFrame(rows).sort_values(["posterior", "lrt"], ascending=False).reset_index(drop=True)
     magnitude = None
     if effect != "none":
         spec = effects.get(effect)
-        low, high = profile_interval(design, effect, fits[effect])
+        low, median, high = post.interval(effect, credible_level)
         magnitude = {
             "name": spec.name,
-            "value": fits[effect].params.magnitude,
+            "value": median,
             "low": low,
             "high": high,
+            "mle": fits[effect].params.magnitude,
             "unit": spec.unit,
-            "level": INTERVAL_LEVEL,
+            "level": credible_level,
         }
     phase, vehicle = localise(effect, indist)
-    rests_on = influential_cases(design, fits, effect, statistic, null) if effect != "none" else ()
-    after = cv[effect]
+    rests_on = ()
+    if effect != "none" and nested is not None and bank.complete:
+        critical = bank.critical()
+        rests_on = tuple(
+            int(c) for c, t in zip(design.case, nested.fold_statistics, strict=True) if t <= critical
+        )
+    table_power = None
+    if power:
+        table_power = design_power(
+            accidents, vehicles, base, bank, post.prior, n_tables=n_power, seed=seed + 1, n_jobs=n_jobs
+        )
+    after = cv.get(effect, cv["none"])
     return Diagnosis(
         effect=effect,
         phase=phase,
         vehicle=vehicle,
         detected=detected,
         p_value=p_value,
-        statistic=statistic,
-        null_statistics=null,
+        statistic=post.statistic,
+        null_statistics=bank.statistics,
         gap_before_m=cv["none"].gap_m(),
         gap_after_m=after.gap_m(),
         noise_floor_m=after.floor_m(),
+        baseline_floor_m=cv["none"].floor_m(),
+        gap_after_nested_m=nested.gap_m() if nested is not None else float("nan"),
+        gap_after_averaged_m=nested.averaged_gap_m() if nested is not None else float("nan"),
         magnitude=magnitude,
         indistinguishable_from=indist,
         rests_on=rests_on,
+        posterior=post,
+        credible_level=credible_level,
+        power=table_power,
+        n_bootstrap_max=n_boot,
         ranking=ranking,
         scores=scores,
         baseline=base.params,
         fits=fits,
         cv=cv,
+        nested=nested,
         parameters=parameter_edges(design, base),
         probes=where_it_lies(design, base, cv["none"]) if probes else None,
         design=design,

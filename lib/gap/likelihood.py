@@ -135,17 +135,19 @@ def loglik(p, design):
     array, shape (n,)
         Per accident, log p(d1, d2 | reported speed, braking distance, collision). [nats]
     """
-    return _loglik(p, design, None, with_grad=False)[:, K.G_VALUE]
+    return _loglik(p, design, None, K.GRAD_NONE)[:, K.G_VALUE]
 
 
-def loglik_and_grad(p, design, cache=None):
+def loglik_and_grad(p, design, cache=None, magnitude=True):
     """Per-accident log-likelihood (n,) and its gradient (n, 6): shared parameters, then magnitude.
 
     ``cache`` (n,) carries each accident's integrand mode from one call to the
     next (NaN: search afresh); a fit passes one so that successive parameter
     sets start from the last modes. Under ``none`` the gradient has 5 columns.
+    ``magnitude=False`` leaves the magnitude's column at 0 (half the cost, for
+    integrals over the shared parameters at a fixed magnitude).
     """
-    out = _loglik(p, design, cache, with_grad=True)
+    out = _loglik(p, design, cache, K.GRAD_ALL if magnitude else K.GRAD_SHARED)
     grad = out[:, K.G_GRAD :]
     return out[:, K.G_VALUE], (grad if p.effect != "none" else grad[:, :5])
 
@@ -161,7 +163,7 @@ def magnitude_step(effect, magnitude):
     return h
 
 
-def _loglik(p, design, cache, with_grad):
+def _loglik(p, design, cache, grad_mode):
     out = np.zeros((design.n, K.N_GRAD))
     K.loglik_grad_kernel(
         p.code,
@@ -171,7 +173,7 @@ def _loglik(p, design, cache, with_grad):
         np.full(design.n, np.nan) if cache is None else cache,
         out,
         magnitude_step(p.effect, p.magnitude),
-        with_grad,
+        grad_mode,
     )
     return out
 

@@ -3,13 +3,14 @@
 import json
 
 import numpy as np
-import pandas as pd
 import pytest
 from conftest import run_cli
 
 from lib import gap
 from lib.data import DataError
 from lib.gap import effects
+from lib.gap.detect import stop_count
+from lib.gap.posterior import ModelPosterior, indistinguishable, prior_shares
 from lib.gap.synth import Truth, generate
 
 
@@ -28,17 +29,18 @@ def test_null_tables_are_consistent_with_the_baseline(accidents, vehicles):
     assert 0.6 < np.std(z) < 1.5  # out-of-sample residuals as wide as the model says
 
 
-def test_decision_rule_on_fixed_rankings():
-    ranking = pd.DataFrame({"effect": ["a", "b", "c"], "score": [5.0, 4.5, -1.0], "lrt": [12.0, 10.5, 0.0]})
-    assert gap.decide(ranking, detected=False) == ("none", ())
-    assert gap.decide(ranking, detected=True) == ("a", ("b",))  # 12.0 - 10.5 < 2.706
-    far = ranking.assign(lrt=[12.0, 6.0, 0.0])
-    assert gap.decide(far, detected=True) == ("a", ())
-    # In sample prefers "b" strongly while out of sample prefers "a": they cannot be told apart.
-    disagree = ranking.assign(lrt=[12.0, 30.0, 0.0])
-    assert gap.decide(disagree, detected=True) == ("a", ("b",))
-    worse = ranking.assign(score=[-0.5, -1.0, -2.0])
-    assert gap.decide(worse, detected=True) == ("none", ())  # no out-of-sample gain: nothing named
+def fake_posterior(probabilities):
+    return ModelPosterior(probabilities, prior_shares(list(probabilities)[1:]), {})
+
+
+def test_point_answer_rule():
+    post = fake_posterior({"none": 0.2, "a": 0.5, "b": 0.3})
+    assert gap.decide(post, p_value=0.2) == "none"  # not detected: nothing named
+    assert gap.decide(post, p_value=0.05) == "a"  # detected (p <= 5 %): the most probable effect
+    assert indistinguishable(post.probabilities, "a") == ("b",)  # within a Bayes factor of 3
+    assert indistinguishable({"none": 0.05, "a": 0.9, "b": 0.05}, "a") == ()
+    # Detected, but the baseline is still the most probable under the prior: nothing is named.
+    assert gap.decide(fake_posterior({"none": 0.6, "a": 0.3, "b": 0.1}), p_value=0.01) == "none"
     assert gap.localise("lockup_delay", ("speed_bias",)) == ("pre_impact", "striking")
     assert gap.localise("lockup_delay", ("struck_rolling",)) == (None, None)
 
@@ -46,7 +48,7 @@ def test_decision_rule_on_fixed_rankings():
 @pytest.fixture(scope="module")
 def strong_rolling(accidents, vehicles):
     table = generate(accidents, vehicles, "struck_rolling", magnitude=0.7, seed=21)[0]
-    return gap.diagnose(table, vehicles, n_boot=19, seed=1)
+    return gap.diagnose(table, vehicles, n_boot=19, seed=1, power=False)
 
 
 def test_diagnosis_names_a_strong_withheld_effect(strong_rolling):
@@ -54,21 +56,28 @@ def test_diagnosis_names_a_strong_withheld_effect(strong_rolling):
     assert dg.detected and dg.effect == "struck_rolling"
     assert (dg.phase, dg.vehicle) == ("post_impact", "struck")
     assert dg.magnitude["low"] <= 0.7 <= dg.magnitude["high"]
-    assert dg.gap_after_m < dg.gap_before_m
+    assert dg.probabilities["struck_rolling"] > 0.9 and dg.credible_set()[0] == "struck_rolling"
+    assert dg.gap_after_m < dg.gap_before_m and dg.gap_after_nested_m < dg.gap_before_m
 
 
 def test_diagnosis_of_a_null_table_names_nothing(accidents, vehicles):
     table = generate(accidents, vehicles, "none", seed=11)[0]
-    dg = gap.diagnose(table, vehicles, n_boot=19, seed=2)
+    dg = gap.diagnose(table, vehicles, n_boot=19, seed=2, power=False)
     assert dg.effect == "none" and dg.magnitude is None and dg.gap_after_m == dg.gap_before_m
+    assert "none" in dg.credible_set() and abs(sum(dg.probabilities.values()) - 1) < 1e-12
 
 
-def test_bootstrap_identical_in_parallel(accidents, vehicles):
+def test_bootstrap_identical_in_parallel_and_stops_when_settled(accidents, vehicles):
     d = gap.design_from_table(accidents, vehicles)
     base = gap.fit(d)
-    serial = gap.bootstrap_null(accidents, vehicles, base, 4, seed=3, n_jobs=1)
-    parallel = gap.bootstrap_null(accidents, vehicles, base, 4, seed=3, n_jobs=2)
-    np.testing.assert_array_equal(serial, parallel)
+    serial = gap.bootstrap_null(accidents, vehicles, base, 0.0, 19, seed=3, n_jobs=1, stop_early=False)
+    parallel = gap.bootstrap_null(accidents, vehicles, base, 0.0, 19, seed=3, n_jobs=2, stop_early=False)
+    np.testing.assert_array_equal(serial.statistics, parallel.statistics)
+    assert serial.complete and serial.p_value() == pytest.approx((1 + serial.exceed) / 20)
+    # Against a statistic every null table reaches, the draw stops at the first stop_count tables.
+    low = gap.bootstrap_null(accidents, vehicles, base, -1e9, 19, seed=3, n_jobs=2)
+    assert low.statistics.size == stop_count(19) == 1 and low.p_value() == 1.0
+    np.testing.assert_array_equal(low.statistics, serial.statistics[:1])
 
 
 def test_too_few_accidents_or_a_moving_struck_car(accidents, vehicles):
@@ -98,8 +107,26 @@ def test_cli_diagnose_json(tmp_path, accidents, vehicles):
         "magnitude",
         "indistinguishable_from",
         "ranking",
+        "posterior",
+        "credible_set",
+        "credible_level",
+        "phase_posterior",
+        "upper_limits",
+        "power",
+        "gap_after_nested_m",
     ):
         assert key in out
+    assert sum(out["posterior"].values()) == pytest.approx(1.0)
+    assert set(out["posterior"]) == {"none", *effects.MENU} and out["credible_set"][0] in out["posterior"]
+    assert sum(out["phase_posterior"].values()) == pytest.approx(1.0)
+    for eid, p in out["power"].items():
+        assert 0.0 <= p["at_top"] <= 1.0 and set(p) == {
+            "at_top",
+            "magnitude_50",
+            "magnitude_90",
+            "accidents_for_90",
+        }
+        assert effects.get(eid).realistic[0] <= out["upper_limits"][eid] <= effects.get(eid).realistic[1]
     assert out["effect"] in ("none", *effects.MENU)
     assert {"name", "value", "low", "high", "unit"} <= set(out["magnitude"])
     assert len(out["ranking"]) == len(effects.MENU)
@@ -112,14 +139,16 @@ def test_cli_refuses_a_bootstrap_that_cannot_reject():
     assert proc.stderr.startswith("error: ") and "19 null tables" in proc.stderr
 
 
-def test_critical_value_and_influence():
+def test_critical_value_and_stop_count():
     null = np.arange(1.0, 40.0)  # 39 null statistics
     assert gap.critical_value(null) == 38.0  # at most one null statistic may reach the data's
     assert gap.critical_value(np.arange(1.0, 20.0)) == 19.0
     assert gap.critical_value(np.arange(1.0, 10.0)) == float("inf")  # 9 tables cannot reject at 5 %
+    assert stop_count(39) == 2 and stop_count(19) == 1 and stop_count(9) == 0
 
 
 def test_real_verdict_is_reported_with_what_it_rests_on(accidents, vehicles):
-    # Table 1's verdict (notebook 07): named, but carried by case 2 alone.
-    dg = gap.diagnose(accidents, vehicles, n_boot=19, seed=0, full_ranking=False)
-    assert dg.effect == "restitution_speed" and dg.rests_on == (2,)
+    # Table 1's verdict (notebook 07): restitution falling with speed, carried by case 2.
+    dg = gap.diagnose(accidents, vehicles, n_boot=39, seed=0, power=False)
+    assert dg.effect == "restitution_speed" and dg.credible_set() == ["restitution_speed"]
+    assert 2 in dg.rests_on
