@@ -1,7 +1,9 @@
 """Command line: ``python -m lib <command> ...``.
 
 Bad input (``DataError``) prints one line ``error: ...`` on stderr and exits
-with status 2; nothing is written.
+with status 2; nothing is written. Input read after a normalisation (a ``;``
+separator, blank lines, spaces around values: ``DataWarning``) prints one line
+``warning: ...`` per normalisation on stderr, always.
 """
 
 from __future__ import annotations
@@ -10,15 +12,25 @@ import argparse
 import json
 import math
 import sys
+import warnings
+from pathlib import Path
 
-from lib.data import DataError, load_accidents, load_vehicles, refuse_overwrite, write_atomic
+from lib.data import (
+    DataError,
+    DataWarning,
+    load_accidents,
+    load_vehicles,
+    refuse_overwrite,
+    resolve_path,
+    write_atomic,
+)
 from lib.gap import diagnose, effects
 from lib.gap.campaign import run_campaign, summarize
 from lib.gap.synth import generate, write_table
 from lib.tarm import reconstruct
 from lib.traditional import traditional_table
 from lib.workbook.bench import run as run_bench
-from lib.workbook.report import build_report, refresh_notebooks
+from lib.workbook.report import build_report, export_html, refresh_notebooks
 
 
 def _jsonable(value):
@@ -185,6 +197,23 @@ def cmd_report(args):
     return build_report(fast=args.fast, out=args.out, only=args.only)
 
 
+def cmd_html(args):
+
+    import nbformat
+
+    path = resolve_path(args.notebook)
+    out = Path(args.out) if args.out else path.with_suffix(".html")
+    try:
+        nb = nbformat.read(str(path), as_version=4)
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found") from None
+    except (OSError, ValueError) as exc:  # nbformat's NotJSONError and validation errors are ValueErrors
+        raise DataError(f"{path}: not a notebook ({exc.__class__.__name__})") from None
+    export_html(nb, out)
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_refresh(args):
 
     return refresh_notebooks(only=args.only)
@@ -256,17 +285,34 @@ def build_parser():
     p.add_argument("--only", nargs="*", default=None, help="notebook name prefixes to run")
     p.set_defaults(func=cmd_report)
 
+    p = sub.add_parser("html", help="an executed notebook as the report's HTML page (opens offline)")
+    p.add_argument("notebook", help="executed notebook (.ipynb)")
+    p.add_argument("--out", default=None, help="page to write (default: beside the notebook, .html)")
+    p.set_defaults(func=cmd_html)
+
     p = sub.add_parser("refresh", help="re-execute notebooks in place with stored parameters (text outputs)")
     p.add_argument("--only", nargs="*", default=None, help="notebook name prefixes")
     p.set_defaults(func=cmd_refresh)
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None, _default=warnings.showwarning):
+    """A DataWarning as one line ``warning: ...`` on stderr; any other warning as Python shows it."""
+    if issubclass(category, DataWarning):
+        print(f"warning: {message}", file=sys.stderr)
+    else:
+        _default(message, category, filename, lineno, file, line)
+
+
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except DataError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        # What the loader normalised is part of the output: shown even under PYTHONWARNINGS=ignore.
+        warnings.simplefilter("always", DataWarning)
+        warnings.showwarning = _show_warning
+        try:
+            return args.func(args)
+        except DataError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
