@@ -98,6 +98,9 @@ def cmd_diagnose(args):
 
     accidents, vehicles = _load(args)
     _require_null_tables(args.bootstrap)
+    for flag, value in (("--prior-none", args.prior_none), ("--credible-level", args.credible_level)):
+        if value is not None and not 0.0 < value < 1.0:
+            raise DataError(f"{flag} {value}: must lie strictly between 0 and 1")
     diag = diagnose(
         accidents,
         vehicles,
@@ -236,7 +239,9 @@ def build_parser():
     _add_data(p)
     p.add_argument("--bootstrap", type=int, default=39, help="null tables for the detection test")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jobs", type=int, default=1, help="local workers for the bootstrap (-1: all cores)")
+    p.add_argument(
+        "--jobs", type=int, default=-1, help="local workers for the null and power tables (-1: all cores)"
+    )
     p.add_argument(
         "--prior-none",
         type=float,

@@ -60,22 +60,26 @@ class Target:
 TARGETS = {
     t.key: t
     for t in (
-        # The withheld-effect campaign (issue 4): 200 blind runs on Table 1's design.
-        Target("false_alarm_rate_null", "campaign", "<=", 0.05, "4"),
+        # The withheld-effect campaign: 200 blind runs on Table 1's design (issues 4 and 11).
+        Target("false_alarm_rate_null", "campaign", "<=", 0.05, "4, 11"),
         Target("false_alarm_rate_null_high_noise", "campaign", "<=", 0.05, "4", check=False),
         Target("right_effect_strong", "campaign", ">=", 0.90, "4"),
         Target("right_effect_realistic", "campaign", ">=", 0.75, "4"),
-        Target("coverage_90", "campaign", "in", (0.86, 0.94), "4"),
-        Target("coverage_90_all_effect_runs", "campaign", "in", (0.86, 0.94), "4"),
+        Target("interval_coverage_90_all_effect_runs", "campaign", "in", (0.86, 0.94), "4"),
+        Target("credible_set_coverage", "campaign", "in", (0.86, 0.94), "11"),
+        Target("expected_calibration_error", "campaign", "<=", 0.05, "11"),
+        Target("ratio_to_oracle_struck_rolling", "campaign", ">=", 0.90, "11"),
+        Target("ratio_to_oracle_restitution_speed", "campaign", ">=", 0.90, "11"),
         Target("gap_after_true_over_floor", "campaign", "about", 1.0, "4"),
         Target("null_gap_over_floor", "campaign", "about", 1.0, "4"),
-        # The benchmark (issue 6).
+        # The benchmark (issue 6; the diagnosis' and the campaign's times as issue 11 set them).
         Target("sim_speedup_vs_solve_ivp", "bench", ">=", 50.0, "6", fmt="g"),
         Target("sim_agreement_m", "bench", "<=", 0.001, "6", fmt="g", unit="m"),
         Target("pycrash_sim_speedup", "bench", ">=", 20.0, "6", fmt="g"),
         Target("batch_sims_per_s", "bench", ">=", 1e5, "6", fmt="g"),
-        Target("diagnose_18_s", "bench", "<=", 10.0, "6", fmt="g", unit="s"),
-        Target("campaign_200_s", "bench", "<=", 300.0, "6", fmt="g", unit="s"),
+        Target("diagnose_18_s", "bench", "<=", 15.0, "11", fmt="g", unit="s"),
+        Target("campaign_200_s", "bench", "<=", 600.0, "11", fmt="g", unit="s"),
+        Target("report_s", "bench", "<=", 720.0, "11", fmt="g", unit="s"),
         Target("explorer_redraw_ms", "bench", "<=", 50.0, "6", fmt="g", unit="ms"),
         Target("peak_memory_mb", "bench", "<=", 2048.0, "6", fmt="g", unit="MB"),
     )

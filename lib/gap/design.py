@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
 
 from lib.data import SPEED_STEP_KMH, DataError, masses_kg, require_struck_at_rest
-from lib.gap._kernels import A_BRAKING, A_D1, A_D2, A_M1, A_M2, A_SURFACE, A_USE1, A_USE2, N_ROW
+from lib.gap._kernels import A_BRAKING, A_D1, A_D2, A_M1, A_M2, A_SURFACE, A_USE1, A_USE2, LEGENDRE_U, N_ROW
 from lib.units import kmh_to_mps
 
 MIN_ACCIDENTS = 6
@@ -53,7 +54,23 @@ class Design:
 
     def take(self, idx):
         """The accidents at positions ``idx`` (a sub-design)."""
-        return Design(**{k: np.asarray(v)[idx] for k, v in self.__dict__.items()})
+        return Design(**{f.name: np.asarray(getattr(self, f.name))[idx] for f in fields(self)})
+
+    @cached_property
+    def speed_nodes(self):
+        """Speeds at the Gauss-Legendre nodes of each rounding step, (n, Q), kept. [m/s]"""
+        mid = 0.5 * (self.speed_lo + self.speed_hi)
+        half = 0.5 * (self.speed_hi - self.speed_lo)
+        nodes = mid[:, None] + half[:, None] * LEGENDRE_U[None, :]
+        nodes.flags.writeable = False
+        return nodes
+
+    @cached_property
+    def packed(self):
+        """:meth:`rows` with both distances used, kept (the likelihood's every call needs them)."""
+        rows = self.rows()
+        rows.flags.writeable = False
+        return rows
 
     def rows(self, use1=True, use2=True):
         """The accidents packed for the compiled kernels, (n, N_ROW) with ``A_*`` columns.

@@ -129,8 +129,9 @@ class Diagnosis:
             text += "."
         if self.rests_on:
             text += (
-                f" The detection rests on case(s) {', '.join(map(str, self.rests_on))}: without it the "
-                "statistic falls to the critical value (not robust)."
+                f" The detection rests on case(s) {', '.join(map(str, self.rests_on))}: without "
+                f"{'it' if len(self.rests_on) == 1 else 'any one of them'} the statistic falls to the "
+                "critical value (not robust)."
             )
         return text
 
@@ -246,6 +247,7 @@ def diagnose(
     credible_level=CREDIBLE_LEVEL,
     power=True,
     n_power=N_POWER,
+    nested=True,
 ):
     """The sim-to-real diagnosis of an accident table (see :mod:`lib.gap`).
 
@@ -277,6 +279,9 @@ def diagnose(
         Also measure the design's power (draws every null table and
         ``2 n_power`` tables per effect).
     n_power : int
+    nested : bool
+        Also choose a model inside each leave-one-out fold (the gap without
+        selection bias; one posterior per fold).
 
     Returns
     -------
@@ -303,11 +308,10 @@ def diagnose(
     detected = p_value <= ALPHA
     effect = decide(post, p_value)
     indist = indistinguishable(post.probabilities, effect)
-    nested = None
     if detected or full_ranking:
-        cv, nested = cross_validate_menu(design, fits, prior_none=prior_none)
+        cv, nested = cross_validate_menu(design, fits, prior_none=prior_none, nested=nested)
     else:
-        cv = {"none": cross_validate(design, base)}
+        cv, nested = {"none": cross_validate(design, base)}, None
     base_score = cv["none"].score
     z = dict(zip(scores["effect"], scores["z"], strict=True))
     rows = []

@@ -37,11 +37,11 @@ from scipy.special import expit, logit, logsumexp
 from scipy.stats import multivariate_t
 
 from lib.gap import _kernels as K
-from lib.gap.likelihood import Params, loglik_and_grad, speed_nodes
+from lib.gap.likelihood import Params, loglik_kernel_call, speed_nodes
 from lib.ranges import BASE, MAGNITUDES, PLAUSIBLE, START
 
-N_NODES = 7
-"""Magnitude nodes of the quadrature over the realistic range."""
+N_NODES = 5
+"""Magnitude nodes of the quadrature over the realistic range, before refinement."""
 N_FINE = 401
 """Points of the fine grid on which the spline of log Z(m) is integrated."""
 U_BOUND = 12.0
@@ -64,6 +64,7 @@ class Space:
     low: np.ndarray
     span: np.ndarray
     held: np.ndarray  # the kernel's parameter vector with the fixed values
+    index: np.ndarray  # positions of ``names`` in the kernel's parameter vector
 
     @classmethod
     def of(cls, design, fixed=None):
@@ -75,11 +76,7 @@ class Space:
         held = Params(**{**START, **fixed}).kernel_vector()
         low = np.array([PLAUSIBLE[k][0] for k in names])
         span = np.array([PLAUSIBLE[k][1] - PLAUSIBLE[k][0] for k in names])
-        return cls(names, low, span, held)
-
-    @property
-    def index(self):
-        return [BASE.index(k) for k in self.names]
+        return cls(names, low, span, held, np.array([BASE.index(k) for k in names], dtype=int))
 
     def to_u(self, params):
         values = np.array([getattr(params, k) for k in self.names])
@@ -101,9 +98,12 @@ def _log_logistic_density(u):
 def _value_grad(space, design, effect, magnitude, u, cache):
     """log p(data | theta(u), m) + log prior density of u, and its gradient in u."""
     s = expit(u)
-    ll, g = loglik_and_grad(space.params(u, effect, magnitude), design, cache, magnitude=False)
-    value = float(ll.sum() + np.sum(_log_logistic_density(u)))
-    grad = g.sum(axis=0)[space.index] * space.span * s * (1 - s) + (1 - 2 * s)
+    th = space.held.copy()
+    th[space.index] = space.low + space.span * s
+    th[K.P_MAGNITUDE] = magnitude if effect != "none" else 0.0
+    out = loglik_kernel_call(K.EFFECT_CODES[effect], th, design, cache, 1e-6, K.GRAD_SHARED)
+    value = float(out[:, K.G_VALUE].sum() + np.sum(_log_logistic_density(u)))
+    grad = out[:, K.G_GRAD :].sum(axis=0)[space.index] * space.span * s * (1 - s) + (1 - 2 * s)
     return value, grad
 
 

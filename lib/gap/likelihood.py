@@ -107,9 +107,7 @@ def forward(p, design, speed, z):
 
 def speed_nodes(design):
     """Speeds at the Gauss-Legendre nodes of each rounding step, shape (n, Q). [m/s]"""
-    mid = 0.5 * (design.speed_lo + design.speed_hi)
-    half = 0.5 * (design.speed_hi - design.speed_lo)
-    return mid[:, None] + half[:, None] * K.LEGENDRE_U[None, :]
+    return design.speed_nodes
 
 
 def node_terms(p, design, use1=True, use2=True):
@@ -164,15 +162,22 @@ def magnitude_step(effect, magnitude):
 
 
 def _loglik(p, design, cache, grad_mode):
+    return loglik_kernel_call(
+        p.code, p.kernel_vector(), design, cache, magnitude_step(p.effect, p.magnitude), grad_mode
+    )
+
+
+def loglik_kernel_call(code, th, design, cache, h_magnitude, grad_mode):
+    """The likelihood kernel on a design's packed rows and speed nodes: ``(n, N_GRAD)``."""
     out = np.zeros((design.n, K.N_GRAD))
     K.loglik_grad_kernel(
-        p.code,
-        p.kernel_vector(),
-        design.rows(),
-        speed_nodes(design),
+        code,
+        th,
+        design.packed,
+        design.speed_nodes,
         np.full(design.n, np.nan) if cache is None else cache,
         out,
-        magnitude_step(p.effect, p.magnitude),
+        h_magnitude,
         grad_mode,
     )
     return out

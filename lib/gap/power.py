@@ -19,8 +19,9 @@ reused: it is the power curve's point at magnitude 0 and its critical value).
   ``L* = 2 (critical - c)`` (``c`` the tables' mean of statistic minus ``LR/2``)
   and ``LR(m)`` a non-central chi-square with one degree of freedom and
   non-centrality ``m lambda`` (``lambda`` = mean ``LR`` at the top less 1). An
-  approximation of large-sample theory, stated as such; None means "more than
-  1,000" (or no growth of the statistic at all).
+  approximation of large-sample theory, stated as such, and only extrapolated
+  upward: a design that already reaches 90 % reports its own size. None means
+  "more than 1,000" (or no growth of the statistic at all).
 """
 
 from __future__ import annotations
@@ -81,9 +82,9 @@ def accidents_for(level, lr_top, excess, critical, n_design):
     most = MOST_ACCIDENTS / n_design
     if short(most) < 0:
         return None
-    if short(1e-6) >= 0:
-        return 1
-    return int(np.ceil(n_design * brentq(short, 1e-6, most, xtol=1e-4)))
+    if short(1.0) >= 0:
+        return int(n_design)  # the design already suffices (no extrapolation below it)
+    return int(np.ceil(n_design * brentq(short, 1.0, most, xtol=1e-4)))
 
 
 def design_power(accidents, vehicles, base, bank, prior, menu=None, n_tables=N_POWER, seed=0, n_jobs=1):

@@ -18,6 +18,7 @@ import resource
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -471,6 +472,26 @@ def machine():
     }
 
 
+def time_report():
+    """Wall time of ``python -m lib report`` (full parameters) into a temporary folder. [s]
+
+    None if the report failed (its error is then on stderr).
+    """
+    with tempfile.TemporaryDirectory(prefix="bench-report-") as folder:
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-m", "lib", "report", "--out", str(Path(folder) / "reports")],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
+        elapsed = time.perf_counter() - t0
+    if proc.returncode != 0:
+        print(proc.stderr[-2000:], file=sys.stderr)
+        return None
+    return elapsed
+
+
 def run(quick=False, progress=True):
     """Measure every figure; returns the JSON-ready dict."""
 
@@ -501,8 +522,10 @@ def run(quick=False, progress=True):
     say("Box against differential evolution (18 cases)")
     fits = bench_fits(accidents, vehicles)
     result.update({k: fits[k] for k in ("box_evals", "de_evals", "box_objective", "de_objective")})
-    say("diagnosis of the 18 accidents")
-    diag, t_diag, r_diag = timed(lambda: diagnose(accidents, vehicles, n_boot=39), 1 if quick else 3)
+    say("diagnosis of the 18 accidents (posterior, 39 null tables, power, nested folds; all cores)")
+    diag, t_diag, r_diag = timed(
+        lambda: diagnose(accidents, vehicles, n_boot=39, n_jobs=-1), 1 if quick else 2
+    )
     result["diagnose_18_s"] = t_diag
     result["diagnose_18_s_range"] = r_diag
     result["diagnose_effect"] = diag.effect
@@ -514,9 +537,12 @@ def run(quick=False, progress=True):
             )
         result["campaign_200_s"] = t_camp
         result["campaign_peak_memory_mb"] = campaign_memory.peak_mb
+        say("the full report (make report after install), into a temporary folder")
+        result["report_s"] = time_report()
     else:
         result["campaign_200_s"] = None
         result["campaign_peak_memory_mb"] = None
+        result["report_s"] = None
     say("explorer")
     ex = bench_explorer(accidents, vehicles, repeats)
     result["explorer_redraw_ms"] = ex["redraw_ms"]

@@ -517,3 +517,170 @@ def gap_ratios(ax, effect_ratio, null_ratio):
     ax.set_ylabel("runs")
     ax.legend(fontsize=8)
     return ax
+
+
+def posterior_bars(ax, probabilities, prior=None, credible=(), title=None):
+    """Posterior probability of each model (bars), its prior (ticks), the credible set marked.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    probabilities : dict
+        ``{model: probability}`` (``none`` and the menu, or phases). [-]
+    prior : dict, optional
+        ``{model: prior probability}``, drawn as horizontal ticks. [-]
+    credible : iterable of str
+        Models in the credible set (drawn solid; the others pale).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    names = list(probabilities)
+    x = np.arange(len(names))
+    credible = set(credible)
+    colours = ["tab:blue" if k in credible else "0.75" for k in names]
+    ax.bar(x, [probabilities[k] for k in names], 0.7, color=colours)
+    if prior is not None:
+        ax.hlines(
+            [prior.get(k, np.nan) for k in names], x - 0.35, x + 0.35, colors="k", lw=1.5, label="prior"
+        )
+        ax.legend(fontsize=8, loc="upper right")
+    for xi, k in zip(x, names, strict=True):
+        ax.annotate(
+            f"{probabilities[k]:.2f}",
+            (xi, probabilities[k]),
+            xytext=(0, 2),
+            textcoords="offset points",
+            ha="center",
+            fontsize=7,
+        )
+    ax.set_xticks(x)
+    ax.set_xticklabels(names, rotation=25, ha="right", fontsize=8)
+    ax.set_ylim(0, 1.08)
+    ax.set_ylabel("posterior probability [-]")
+    ax.grid(axis="y", alpha=0.3)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def reliability(ax, table, title=None):
+    """Reliability diagram: observed frequency against stated probability, per bin, with its count.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    table : pandas.DataFrame
+        From :func:`lib.gap.posterior.expected_calibration_error` (``low, high, count,
+        confidence, frequency``).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax.plot([0, 1], [0, 1], "k:", lw=1, label="perfect calibration")
+    ax.plot(table["confidence"], table["frequency"], "o-", color="tab:blue", label="posterior")
+    for _, row in table.iterrows():
+        ax.annotate(
+            str(int(row["count"])),
+            (row["confidence"], row["frequency"]),
+            xytext=(3, -9),
+            textcoords="offset points",
+            fontsize=7,
+        )
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("stated posterior probability [-]")
+    ax.set_ylabel("observed frequency of the truth [-]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def rank_histogram(ax, counts, name):
+    """Simulation-based calibration: how often the truth fell in each tenth of its posterior.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    counts : array
+        Runs per bin of the truth's posterior rank (PIT). [-]
+    name : str
+        Title (the effect).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    counts = np.asarray(counts, float)
+    bins = counts.size
+    ax.bar((np.arange(bins) + 0.5) / bins, counts, 1.0 / bins * 0.9, color="tab:purple", alpha=0.7)
+    ax.axhline(counts.sum() / bins, color="k", lw=1, ls=":", label="uniform")
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("rank of the truth in its posterior [-]")
+    ax.set_title(name, fontsize=9)
+    return ax
+
+
+def power_bars(ax, power):
+    """The design's power: the share of tables naming each effect at the top of its range.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    power : dict
+        ``{effect: {"at_top", "at_top_interval", ...}}`` from :func:`lib.gap.design_power`. [-]
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    names = list(power)
+    x = np.arange(len(names))
+    at = np.array([power[k]["at_top"] for k in names])
+    lo = np.array([power[k]["at_top_interval"][0] for k in names])
+    hi = np.array([power[k]["at_top_interval"][1] for k in names])
+    ax.bar(x, at, 0.6, color="tab:green", alpha=0.7)
+    ax.errorbar(x, at, yerr=[at - lo, hi - at], fmt="none", color="k", capsize=3)
+    ax.axhline(0.9, color="k", ls="--", lw=1, label="90 %")
+    ax.set_xticks(x)
+    ax.set_xticklabels(names, rotation=25, ha="right", fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("named at the top of its range [-]")
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    return ax
+
+
+def oracle_ratios(ax, per_effect):
+    """The diagnosis' right-effect rate over the semi-oracle's, per effect, with paired intervals.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    per_effect : pandas.DataFrame
+        From :func:`lib.gap.campaign.summarize` (``effect, ratio_to_oracle, ratio_low, ratio_high``).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    x = np.arange(len(per_effect))
+    r = per_effect["ratio_to_oracle"].to_numpy(float)
+    lo = per_effect["ratio_low"].to_numpy(float)
+    hi = per_effect["ratio_high"].to_numpy(float)
+    ok = np.isfinite(r)
+    ax.errorbar(x[ok], r[ok], yerr=[r[ok] - lo[ok], hi[ok] - r[ok]], fmt="o", color="tab:red", capsize=3)
+    ax.axhline(1.0, color="k", lw=1)
+    ax.axhline(0.9, color="k", ls="--", lw=1, label="target 0.9")
+    ax.set_xticks(x)
+    ax.set_xticklabels(per_effect["effect"], rotation=25, ha="right", fontsize=8)
+    ax.set_ylabel("right-effect rate / semi-oracle's [-]")
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    return ax

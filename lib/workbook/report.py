@@ -303,6 +303,40 @@ def _png_size(path):
     return struct.unpack(">II", head[16:24])
 
 
+def _posterior_table(verdict):
+    """The verdict's posterior, credible set, upper limits and power as an HTML table (or nothing)."""
+    post = verdict.get("posterior")
+    if not post:
+        return []
+    esc = html.escape
+    credible = set(verdict.get("credible_set") or ())
+    limits = verdict.get("upper_limits") or {}
+    power = verdict.get("power") or {}
+
+    def cell(x, fmt="{:.2f}"):
+        return "-" if x is None else fmt.format(x)
+
+    rows = [
+        '<table id="posterior"><thead><tr><th>model</th><th>posterior</th><th>in the 90 % credible set</th>'
+        "<th>90 % upper limit of the magnitude</th><th>named at the top of its range (power)</th>"
+        "<th>accidents for 90 %</th></tr></thead><tbody>"
+    ]
+    for model, p in sorted(post.items(), key=lambda kv: -kv[1]):
+        pw = power.get(model, {})
+        rows.append(
+            f'<tr class="model"><td>{esc(model)}</td><td>{p:.4f}</td>'
+            f"<td>{'yes' if model in credible else ''}</td>"
+            f"<td>{cell(limits.get(model), '{:.3g}')}</td><td>{cell(pw.get('at_top'))}</td>"
+            f"<td>{cell(pw.get('accidents_for_90'), '{:d}') if pw else '-'}</td></tr>"
+        )
+    rows.append("</tbody></table>")
+    phase = verdict.get("phase_posterior") or {}
+    if phase:
+        shown = ", ".join(f"{esc(k)} {v:.2f}" for k, v in phase.items())
+        rows.append(f'<p id="phase-posterior">Posterior by phase: {shown}.</p>')
+    return rows
+
+
 def write_index(build, pages, fast=False):
     """Write ``index.html``: claims beside measurements, the verdict, links to every page."""
     esc = html.escape
@@ -342,6 +376,7 @@ def write_index(build, pages, fast=False):
         parts.append('<p id="verdict">No verdict: the sim-to-real notebook was not part of this build.</p>')
     else:
         parts.append(f'<p id="verdict">{esc(verdict["summary"])}</p>')
+        parts.extend(_posterior_table(verdict))
         if verdict.get("notebook"):
             parts.append(f'<p><a href="{esc(verdict["notebook"])}.html">the diagnosis notebook</a></p>')
     parts.append("<h2>Notebooks</h2><ol>")

@@ -142,7 +142,8 @@ def test_accidents_for_90_percent_follows_the_noncentral_chi_square():
 
     lr_top = np.full(8, 6.0)  # lambda = 5 at the design's 18 accidents
     n = accidents_for(0.9, lr_top, excess=np.zeros(8), critical=3.0, n_design=18)
-    assert ncx2.sf(6.0, 1, 5.0 * n / 18) >= 0.9 > ncx2.sf(6.0, 1, 5.0 * (n - 1) / 18)
+    assert n > 18 and ncx2.sf(6.0, 1, 5.0 * n / 18) >= 0.9 > ncx2.sf(6.0, 1, 5.0 * (n - 1) / 18)
+    assert accidents_for(0.9, np.full(8, 60.0), np.zeros(8), 3.0, 18) == 18  # the design suffices
     assert accidents_for(0.9, np.full(8, 0.5), np.zeros(8), 3.0, 18) is None  # no growth: never
     assert accidents_for(0.9, np.full(8, 1.02), np.zeros(8), 3.0, 18) is None  # more than 1,000
 

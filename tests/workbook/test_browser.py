@@ -169,6 +169,19 @@ def test_index_loads_every_image_has_a_row_per_claim_and_working_links(served_re
     check_links(base, page)
 
 
+def test_index_shows_the_posterior_with_the_credible_set_and_the_power(served_report, tmp_path):
+    out, base = served_report
+    text = dump_dom(base + "index.html", tmp_path)
+    assert 'id="posterior"' in text and 'id="phase-posterior"' in text
+    rows = re.findall(r'<tr class="model"><td>(\w+)</td><td>([0-9.]+)</td><td>(yes)?</td>', text)
+    verdict = json.loads((out / "verdict.json").read_text())
+    assert {r[0] for r in rows} == set(verdict["posterior"]) and len(rows) == 6
+    assert sum(float(r[1]) for r in rows) == pytest.approx(1.0, abs=1e-3)
+    assert [r[0] for r in rows if r[2]] == sorted(
+        verdict["credible_set"], key=lambda k: -verdict["posterior"][k]
+    )
+
+
 def test_a_notebook_page_renders_its_figures_with_code_folded(served_report, tmp_path):
     out, base = served_report
     text = dump_dom(base + "03_friction_pre_impact.html", tmp_path)
