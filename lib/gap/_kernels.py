@@ -57,9 +57,9 @@ A_SURFACE, A_BRAKING, A_M1, A_M2, A_D1, A_D2, A_USE1, A_USE2 = range(8)
 N_ROW = 8
 
 # Quadrature workspace of one accident: log weight, both distances, impact speed, z, the log
-# integrand itself and the friction, at each (speed node, t node).
-W_LOGW, W_D1, W_D2, W_VI, W_Z, W_LI, W_MU = range(7)
-N_WORK = 7
+# integrand itself, the friction and the integrand's slope in e0, at each (speed node, t node).
+W_LOGW, W_D1, W_D2, W_VI, W_Z, W_LI, W_MU, W_DE0 = range(8)
+N_WORK = 8
 
 # Output of the likelihood kernel: the value, then the gradient in the P_* order.
 G_VALUE = 0
@@ -94,18 +94,10 @@ def friction_drop_a2(magnitude):
 
 
 @numba.njit(cache=True)
-def point(code, th, row, speed, z):
-    """The reduced model at one (speed, z): friction, |dmu/dz|, distances, impact speed.
-
-    ``speed`` is the speed the reported value measures, as in :func:`lib.gap.effects.acting`:
-    the true speed at the onset of braking, except under ``speed_bias``, which scales it here.
-    ``z`` is the distance the striking car would have slid past the impact point. [m/s], [m]
-    """
+def _skid(code, th, row, speed, z):
+    """The skid of the reduced model: friction, |dmu/dz|, impact speed and the friction's fall ``a2``."""
     magnitude = th[P_MAGNITUDE]
-    e0 = th[P_E0]
     braking = row[A_BRAKING]
-    m1 = row[A_M1]
-    m2 = row[A_M2]
     if code == EFFECT_SPEED_BIAS:
         speed = speed * (1.0 + magnitude)
     a2 = friction_drop_a2(magnitude) if code == EFFECT_SPEED_FRICTION else 0.0
@@ -117,16 +109,30 @@ def point(code, th, row, speed, z):
         mu = stop_friction_kernel(speed, total, a2)
         jac = mu / total
     if not mu > 0.0:
-        return math.nan, math.nan, math.nan, math.nan, math.nan
+        return math.nan, math.nan, math.nan, a2
     if a2 > 0.0:
         vi2 = (1.0 - math.exp(-2.0 * a2 * G * mu * z)) / a2
     else:
         vi2 = 2.0 * G * mu * z
     vi = math.sqrt(vi2) if vi2 > 0.0 else 0.0
-    e = e0 * math.exp(-magnitude * vi) if code == EFFECT_RESTITUTION_SPEED else e0
-    mass2 = m2 * math.exp(magnitude) if code == EFFECT_MASS_RATIO_FACTOR else m2
-    v1p = (m1 - e * mass2) * vi / (m1 + mass2)
-    v2p = m1 * (1.0 + e) * vi / (m1 + mass2)
+    return mu, jac, vi, a2
+
+
+@numba.njit(cache=True)
+def _split(code, th, row, mu, vi, a2):
+    """The impact and both slides to rest: distances, and their slopes in the restitution ``e0``.
+
+    Returns ``(d1, d2, dd1_de0, dd2_de0)`` [m, m, m, m]; the slopes are analytic (the
+    likelihood's gradient in ``e0`` uses them).
+    """
+    magnitude = th[P_MAGNITUDE]
+    m1 = row[A_M1]
+    falls = math.exp(-magnitude * vi) if code == EFFECT_RESTITUTION_SPEED else 1.0
+    e = th[P_E0] * falls
+    mass2 = row[A_M2] * math.exp(magnitude) if code == EFFECT_MASS_RATIO_FACTOR else row[A_M2]
+    total = m1 + mass2
+    v1p = (m1 - e * mass2) * vi / total
+    v2p = m1 * (1.0 + e) * vi / total
     mu1 = mu * math.exp(magnitude) if code == EFFECT_STRIKING_POST_FACTOR else mu
     if code == EFFECT_STRUCK_ROLLING:
         mu2 = mu * (1.0 - magnitude)
@@ -136,6 +142,24 @@ def point(code, th, row, speed, z):
         mu2 = mu
     d1 = math.copysign(skid_distance_kernel(abs(v1p), 0.0, mu1, a2), v1p)
     d2 = skid_distance_kernel(abs(v2p), 0.0, mu2, a2)
+    # d(stop distance)/d|v| = |v| / (g mu (1 - a2 v^2)); d1 keeps its sign, so its slope in v1p is that.
+    slope1 = abs(v1p) / (G * mu1 * (1.0 - a2 * v1p * v1p))
+    slope2 = v2p / (G * mu2 * (1.0 - a2 * v2p * v2p))
+    return d1, d2, -slope1 * falls * mass2 * vi / total, slope2 * falls * m1 * vi / total
+
+
+@numba.njit(cache=True)
+def point(code, th, row, speed, z):
+    """The reduced model at one (speed, z): friction, |dmu/dz|, distances, impact speed.
+
+    ``speed`` is the speed the reported value measures, as in :func:`lib.gap.effects.acting`:
+    the true speed at the onset of braking, except under ``speed_bias``, which scales it here.
+    ``z`` is the distance the striking car would have slid past the impact point. [m/s], [m]
+    """
+    mu, jac, vi, a2 = _skid(code, th, row, speed, z)
+    if not mu > 0.0:
+        return math.nan, math.nan, math.nan, math.nan, math.nan
+    d1, d2, _, _ = _split(code, th, row, mu, vi, a2)
     return mu, jac, d1, d2, vi
 
 
@@ -194,20 +218,41 @@ def median_of(th, row):
 
 @numba.njit(cache=True)
 def log_integrand(code, th, row, speed, t):
-    """log of prior x likelihood at t = log z (including dz/dt = z); also the distances and friction."""
+    """log of prior x likelihood at t = log z (including dz/dt = z).
+
+    Returns ``(log integrand, d1, d2, impact speed, friction, its slope in e0)``; the last is
+    the derivative of the used observations' log-likelihood in the restitution ``e0`` at fixed
+    ``z`` (analytic, :func:`_split`).
+    """
     z = math.exp(t)
-    mu, jac, d1, d2, vi = point(code, th, row, speed, z)
-    if not (mu > 0.0 and math.isfinite(d1) and math.isfinite(d2) and jac != 0.0):
-        return -math.inf, d1, d2, vi, mu
+    mu, jac, vi, a2 = _skid(code, th, row, speed, z)
+    if not mu > 0.0:
+        return -math.inf, math.nan, math.nan, math.nan, mu, 0.0
+    d1, d2, dd1, dd2 = _split(code, th, row, mu, vi, a2)
+    if not (math.isfinite(d1) and math.isfinite(d2) and jac != 0.0):
+        return -math.inf, d1, d2, vi, mu, 0.0
     tau = th[P_TAU]
     se = sigma_eff(th[P_SIGMA])
     r = (math.log(mu) - math.log(median_of(th, row))) / tau
     lw = -0.5 * r * r - math.log(mu * tau) - _LOG_SQRT_2PI + math.log(abs(jac)) + t
+    de0 = 0.0
     if row[A_USE1] > 0.5:
         lw += obs_logp(row[A_D1], d1, se)
+        de0 += _obs_slope(row[A_D1], d1, se) * dd1
     if row[A_USE2] > 0.5:
         lw += obs_logp(row[A_D2], d2, se)
-    return lw, d1, d2, vi, mu
+        de0 += _obs_slope(row[A_D2], d2, se) * dd2
+    return lw, d1, d2, vi, mu, de0
+
+
+@numba.njit(cache=True)
+def _obs_slope(observed, predicted, sigma_eff):
+    """d/d(predicted) of :func:`obs_logp`."""
+    if observed <= 0.0:
+        sigma = math.sqrt(sigma_eff * sigma_eff - DISTANCE_STEP_M * DISTANCE_STEP_M / 12.0)
+        x = (0.5 * DISTANCE_STEP_M - predicted) / sigma
+        return -math.exp(-0.5 * x * x - _LOG_SQRT_2PI - _log_ndtr(x)) / sigma
+    return (observed - predicted) / (sigma_eff * sigma_eff)
 
 
 @numba.njit(cache=True)
@@ -288,9 +333,10 @@ def accident_nodes(code, th, row, speeds, t_start, work, pcoll):
         pcoll[k] = collision_probability(mu_c, log_median, th[P_TAU])
         for j in range(HERMITE_X.size):
             t = tc + _SQRT2 * st * HERMITE_X[j]
-            lw, d1, d2, vi, mu = log_integrand(code, th, row, v, t)
+            lw, d1, d2, vi, mu, de0 = log_integrand(code, th, row, v, t)
             work[W_LI, k, j] = lw
             work[W_MU, k, j] = mu
+            work[W_DE0, k, j] = de0
             work[W_Z, k, j] = math.exp(t)
             work[W_LOGW, k, j] = (
                 lw + math.log(_SQRT2 * st * HERMITE_WXE[j]) if math.isfinite(lw) else -math.inf
@@ -319,9 +365,9 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
 
     The quadrature nodes are held where the value puts them: the derivative
     of the quadrature with fixed nodes (the nodes only move the approximation
-    of an integral that does not depend on them). Prior and noise terms are
-    differentiated analytically; ``e0`` and the magnitude by a forward
-    difference of the forward model at each node (``h_magnitude``).
+    of an integral that does not depend on them). Prior, noise and restitution
+    terms are differentiated analytically; the magnitude by a forward
+    difference of the log integrand at each node (``h_magnitude``).
     """
     nq = speeds.shape[1]
     ng = HERMITE_X.size
@@ -330,9 +376,6 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
     tau = th[P_TAU]
     se = sigma_eff(th[P_SIGMA])
     dse = th[P_SIGMA] / se
-    he = 1e-7
-    th_e = th.copy()  # e0 moved by he
-    th_e[P_E0] = th[P_E0] + he
     th_h = th.copy()  # the magnitude moved by h_magnitude
     th_h[P_MAGNITUDE] = th[P_MAGNITUDE] + h_magnitude
     with_grad = grad_mode != GRAD_NONE
@@ -393,10 +436,7 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
                 g_med += w * r / (tau * median)
                 g_tau += w * (r * r - 1.0) / tau
                 g_sig += w * dse * (_obs_logp_dse(d1obs, d1, se) + _obs_logp_dse(d2obs, d2, se))
-                pe = point(code, th_e, row, v, work[W_Z, k, j])
-                base_obs = obs_logp(d1obs, d1, se) + obs_logp(d2obs, d2, se)
-                if math.isfinite(pe[2]) and math.isfinite(pe[3]):
-                    g_e0 += w * (obs_logp(d1obs, pe[2], se) + obs_logp(d2obs, pe[3], se) - base_obs) / he
+                g_e0 += w * work[W_DE0, k, j]
                 if magnitude_grad:
                     lw_h = log_integrand(code, th_h, row, v, tc + _SQRT2 * st * HERMITE_X[j])[0]
                     if math.isfinite(lw_h):
