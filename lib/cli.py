@@ -26,7 +26,7 @@ from lib.data import (
 )
 from lib.gap import diagnose, effects
 from lib.gap.campaign import run_campaign, summarize
-from lib.gap.synth import generate, write_table
+from lib.gap.synth import MISSPECIFICATIONS, generate, write_table
 from lib.tarm import reconstruct
 from lib.traditional import traditional_table
 from lib.workbook.bench import run as run_bench
@@ -139,6 +139,7 @@ def cmd_synth(args):
             seed=args.seed,
             noise_scale=args.noise_scale,
             kind=args.design,
+            misspecify=args.misspecify,
         )
     except (ValueError, RuntimeError) as exc:
         raise DataError(f"synth: {exc}") from None
@@ -274,6 +275,12 @@ def build_parser():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise-scale", type=float, default=1.0, help="distance noise relative to 0.1 m")
     p.add_argument("--design", choices=["table1", "random"], default=None)
+    p.add_argument(
+        "--misspecify",
+        choices=["none", *MISSPECIFICATIONS],
+        default="none",
+        help="a wrong nuisance model of the truth (the campaign's misspecifications)",
+    )
     p.add_argument("--out", required=True, help="CSV to write (the truth goes to OUT.truth.json)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.add_argument("--data", default=None, help="table whose design is used (default data/accidents.csv)")

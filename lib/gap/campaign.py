@@ -146,6 +146,7 @@ def run_one(args):
         **{f"posterior_{k}": post.probabilities[k] for k in MODELS},
         "credible_set": ",".join(credible),
         "set_size": len(credible),
+        "set_mass": sum(post.probabilities[k] for k in credible),
         "truth_in_set": (spec.effect in credible) if in_menu else np.nan,
         "gap_before_m": diag.gap_before_m,
         "gap_after_m": diag.gap_after_m,
@@ -370,6 +371,9 @@ def summarize(results):
         "credible_set_coverage_interval_95": coverage_interval,
         "credible_set_runs": int(len(in_menu)),
         "credible_set_size_null": float(null_size),
+        # A calibrated posterior covers as often as its sets' own mass says: the discrete set of six
+        # models overshoots the level, and this is by how much.
+        "credible_set_mass_mean": float(in_menu["set_mass"].mean()) if "set_mass" in in_menu else np.nan,
         "expected_calibration_error": ece,
         "interval_coverage_90_all_effect_runs": float(covered_all.mean()) if len(covered_all) else np.nan,
         "interval_coverage_all_interval_95": wilson(int(covered_all.sum()), len(covered_all)),

@@ -51,9 +51,43 @@ class Truth:
     effect: str = "none"
     magnitude: float = 0.0
     noise_scale: float = 1.0
+    misspecify: str = "none"  # a wrong nuisance model of the truth (MISSPECIFICATIONS), "none": as assumed
 
     def median_mu(self, surface):
         return self.mu_icy if surface == "icy" else self.mu_snowy
+
+
+MISSPECIFICATIONS = {
+    "patches": "each accident's friction from one of two road patches, its median x 0.65 or x 1.45 "
+    "(even odds) before the log-normal spread: a bimodal friction instead of one log-normal",
+    "t_errors": "distance errors Student t with 3 degrees of freedom (scale sigma_d: an sd of "
+    "1.7 sigma_d and heavy tails) instead of Gaussian",
+    "under_reported": "drivers under-report: 70 % rounded their speed down (the true speed lies in "
+    "the step above the reported value), the rest to the nearest step",
+    "masses": "each car's mass and yaw inertia off by a factor uniform in 0.85-1.15 (occupants, load)",
+    "edges": "shared parameters at and beyond the edges of their plausible ranges (MISSPECIFIED_EDGES)",
+}
+"""The campaign's wrong models: truths whose nuisance model differs from the diagnosis'."""
+
+MISSPECIFIED_EDGES = {
+    "mu_icy": (0.27, 0.36),
+    "mu_snowy": (0.40, 0.55),
+    "tau": (0.45, 0.60),
+    "e0": (0.40, 0.60),
+    "sigma_d": (0.25, 0.40),
+}
+"""Where the ``edges`` misspecification draws the shared parameters (around the plausible ranges' tops)."""
+UNDER_REPORTED_SHARE = 0.7
+PATCH_FACTORS = (0.65, 1.45)
+T_DEGREES = 3
+MASS_SPREAD = 0.15
+
+
+def check_misspecification(name):
+    """The misspecification's id, or a ValueError naming the known ones."""
+    if name != "none" and name not in MISSPECIFICATIONS:
+        raise ValueError(f"unknown misspecification {name!r} (known: none, {', '.join(MISSPECIFICATIONS)})")
+    return name
 
 
 def design_from_accidents(accidents, n=None, kind=None, rng=None):
@@ -111,12 +145,16 @@ def _draw_speed_and_friction(rng, row, truth):
     """
     if np.isnan(row.striking_speed_kmh):
         low, high = 15.0, 55.0
+    elif truth.misspecify == "under_reported" and rng.uniform() < UNDER_REPORTED_SHARE:
+        low, high = row.striking_speed_kmh, row.striking_speed_kmh + SPEED_STEP_KMH  # rounded down
     else:
         low = row.striking_speed_kmh - SPEED_STEP_KMH / 2
         high = row.striking_speed_kmh + SPEED_STEP_KMH / 2
     speed_factor = effects.speed_factor(truth.effect, truth.magnitude)
     grid_kmh = np.linspace(low, high, 401)[:-1] + 0.5 * (high - low) / 400
     median = truth.median_mu(row.surface)
+    if truth.misspecify == "patches":
+        median *= PATCH_FACTORS[int(rng.integers(2))]
     crit = _critical_friction(kmh_to_mps(grid_kmh) * speed_factor, row.braking_distance_m, truth)
     with np.errstate(divide="ignore", invalid="ignore"):
         cdf = ndtr((np.log(crit) - np.log(median)) / truth.tau)
@@ -155,6 +193,9 @@ def _one_accident(rng, row, truth, cars, max_tries=50):
             e = truth.e0 + truth.magnitude * rng.standard_normal()
             while not 0.0 <= e <= 1.0:
                 e = truth.e0 + truth.magnitude * rng.standard_normal()
+        masses = (1.0, act.struck_mass_factor)
+        if truth.misspecify == "masses":
+            masses = tuple(f * rng.uniform(1 - MASS_SPREAD, 1 + MASS_SPREAD) for f in masses)
         sim = simulate_accident(
             act.striking,
             act.struck,
@@ -168,7 +209,7 @@ def _one_accident(rng, row, truth, cars, max_tries=50):
                 e_decay_s_per_m=act.e_decay_s_per_m,
             ),
             record=False,
-            mass_factors=(1.0, act.struck_mass_factor),
+            mass_factors=masses,
         )
         if sim.status != OK:  # only where mu sits within round-off of the critical friction
             continue
@@ -186,9 +227,13 @@ def _one_accident(rng, row, truth, cars, max_tries=50):
     raise RuntimeError(f"no accident happened in {max_tries} draws (case {row.case}): truth {truth}")
 
 
-def _record(rng, distance, sigma, floor=0.0):
-    """A distance as measured at the scene: noise, 0.1 m steps, never below ``floor``."""
-    measured = distance + sigma * rng.standard_normal()
+def _record(rng, distance, sigma, floor=0.0, heavy=False):
+    """A distance as measured at the scene: noise, 0.1 m steps, never below ``floor``.
+
+    ``heavy``: Student t noise with T_DEGREES degrees of freedom and scale ``sigma`` instead of Gaussian.
+    """
+    noise = rng.standard_t(T_DEGREES) if heavy else rng.standard_normal()
+    measured = distance + sigma * noise
     return round(max(floor, float(np.round(measured / DISTANCE_STEP_M) * DISTANCE_STEP_M)), 1)
 
 
@@ -208,7 +253,10 @@ def simulate_table(design, truth, vehicles, rng):
     rows, latents = [], []
     for row in design.itertuples(index=False):
         reported, d1, d2, latent = _one_accident(rng, row, truth, cars)
-        braking = _record(rng, row.braking_distance_m, truth.sigma_braking, floor=DISTANCE_STEP_M)
+        heavy = truth.misspecify == "t_errors"
+        braking = _record(
+            rng, row.braking_distance_m, truth.sigma_braking, floor=DISTANCE_STEP_M, heavy=heavy
+        )
         rows.append(
             {
                 "case": int(row.case),
@@ -216,10 +264,10 @@ def simulate_table(design, truth, vehicles, rng):
                 "striking_type": row.striking_type,
                 "striking_speed_kmh": float(reported),
                 "braking_distance_m": braking,
-                "striking_post_impact_m": _record(rng, d1, sigma),
+                "striking_post_impact_m": _record(rng, d1, sigma, heavy=heavy),
                 "struck_type": row.struck_type,
                 "struck_speed_kmh": 0.0,
-                "struck_post_impact_m": _record(rng, d2, sigma),
+                "struck_post_impact_m": _record(rng, d2, sigma, heavy=heavy),
             }
         )
         latents.append({"case": int(row.case), **latent})
@@ -230,7 +278,16 @@ def simulate_table(design, truth, vehicles, rng):
 
 
 def generate(
-    accidents, vehicles, effect="none", magnitude=None, n=18, seed=0, noise_scale=1.0, truth=None, kind=None
+    accidents,
+    vehicles,
+    effect="none",
+    magnitude=None,
+    n=18,
+    seed=0,
+    noise_scale=1.0,
+    truth=None,
+    kind=None,
+    misspecify="none",
 ):
     """One synthetic table with a withheld effect on a design built from ``accidents``.
 
@@ -254,6 +311,9 @@ def generate(
         Base parameters (default :class:`Truth`'s).
     kind : str, optional
         ``table1`` or ``random`` design.
+    misspecify : str
+        A wrong nuisance model of :data:`MISSPECIFICATIONS` (``edges`` draws the shared
+        parameters from :data:`MISSPECIFIED_EDGES` with the table's seed), or ``none``.
 
     Returns
     -------
@@ -269,10 +329,21 @@ def generate(
     if spec is not None and not spec.lower <= magnitude <= spec.upper:
         raise ValueError(f"magnitude {magnitude} of {effect} outside its range [{spec.lower}, {spec.upper}]")
     truth = replace(
-        truth or Truth(), effect=effect, magnitude=float(magnitude), noise_scale=float(noise_scale)
+        truth or Truth(),
+        effect=effect,
+        magnitude=float(magnitude),
+        noise_scale=float(noise_scale),
+        misspecify=check_misspecification(misspecify),
     )
+    if misspecify == "edges":
+        truth = at_edges(truth, np.random.default_rng([seed, 1]))
     table, latents = table_from_truth(accidents, vehicles, truth, n=n, seed=seed, kind=kind)
     return table, truth, latents
+
+
+def at_edges(truth, rng):
+    """``truth`` with its shared parameters drawn from :data:`MISSPECIFIED_EDGES`."""
+    return replace(truth, **{k: float(rng.uniform(*bounds)) for k, bounds in MISSPECIFIED_EDGES.items()})
 
 
 def table_from_truth(accidents, vehicles, truth, n=18, seed=0, kind=None):

@@ -83,6 +83,7 @@ def test_summary_scores_the_diagnosis_against_the_truth():
     for k in ("none", "speed_bias"):
         frame[f"posterior_{k}"] += np.where(other == k, 1 - frame["p_truth"].fillna(0.0), 0.0)
     frame["set_size"] = frame["credible_set"].str.count(",") + 1
+    frame["set_mass"] = 0.9
     frame["truth_in_set"] = [
         (t in c.split(",")) if m else np.nan
         for t, c, m in zip(frame["true_effect"], frame["credible_set"], frame["in_menu"], strict=True)
@@ -110,7 +111,7 @@ def test_summary_scores_the_diagnosis_against_the_truth():
     assert per.loc["struck_rolling", "ratio_to_oracle"] == pytest.approx(2.0)
     assert s["pit"]["struck_rolling"].sum() == 2 and s["pit"]["struck_rolling"].iloc[5] == 1
     assert s["reliability"]["count"].sum() == 6 * len(campaign.MODELS)
-    assert 0.0 <= m["expected_calibration_error"] <= 1.0
+    assert 0.0 <= m["expected_calibration_error"] <= 1.0 and m["credible_set_mass_mean"] == pytest.approx(0.9)
     assert s["confusion"].loc["lockup_delay", "none"] == 1
 
 
