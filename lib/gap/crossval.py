@@ -15,6 +15,7 @@ import pandas as pd
 from lib.gap.fitting import fit
 from lib.gap.likelihood import loglik, predict
 from lib.gap.posterior import model_posterior
+from lib.parallel import run_parallel
 
 MAX_FOLDS = 18
 """Leave-one-out up to this many accidents; interleaved folds above."""
@@ -115,7 +116,33 @@ class NestedCrossValidation:
         return float(np.sqrt(np.mean(p["d1_err"] ** 2 + p["d2_err"] ** 2)))
 
 
-def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MAX_FOLDS):
+def _fold(args):
+    """One fold of :func:`cross_validate_menu` (a picklable task)."""
+    design, fits, test, prior_none, nested = args
+    models = list(fits)
+    train = design.take(np.setdiff1d(np.arange(design.n), test))
+    held = design.take(test)
+    fold_fit = {"none": fit(train, "none", start=fits["none"].params).params}
+    for k in models:
+        if k == "none":
+            continue
+        gated = getattr(fits[k], "gated", False)
+        fold_fit[k] = (
+            _with_effect(fold_fit["none"], fits[k].params)
+            if gated
+            else fit(train, k, start=fits[k].params).params
+        )
+    scores = {k: loglik(fold_fit[k], held) for k in models}
+    preds = {k: predict(fold_fit[k], held) for k in models}
+    post = None
+    if nested:
+        post = model_posterior(
+            train, fold_fit["none"], menu=[k for k in models if k != "none"], prior_none=prior_none
+        )
+    return scores, preds, post
+
+
+def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MAX_FOLDS, n_jobs=1):
     """Every model's out-of-sample score and predictions, and the nested choice, in one pass over folds.
 
     Parameters
@@ -129,6 +156,8 @@ def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MA
     nested : bool
         Also choose a model inside each fold by its posterior (costs one
         posterior per fold).
+    n_jobs : int
+        Local workers over the folds (the result is the same whatever their number).
 
     Returns
     -------
@@ -137,31 +166,18 @@ def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MA
     nested : NestedCrossValidation or None
     """
     models = list(fits)
+    groups = folds(design.n, max_folds)
+    results = run_parallel(
+        _fold, [(design, fits, test, prior_none, nested) for test in groups], n_jobs=n_jobs
+    )
     scores = {k: np.empty(design.n) for k in models}
     parts = {k: [] for k in models}
     chosen, fold_probs, fold_stats, picked, mixed = [], [], [], [], []
-    for test in folds(design.n, max_folds):
-        train = design.take(np.setdiff1d(np.arange(design.n), test))
-        held = design.take(test)
-        fold_fit = {"none": fit(train, "none", start=fits["none"].params).params}
+    for test, (fold_scores, preds, post) in zip(groups, results, strict=True):
         for k in models:
-            if k == "none":
-                continue
-            gated = getattr(fits[k], "gated", False)
-            fold_fit[k] = (
-                _with_effect(fold_fit["none"], fits[k].params)
-                if gated
-                else fit(train, k, start=fits[k].params).params
-            )
-        preds = {}
-        for k in models:
-            scores[k][test] = loglik(fold_fit[k], held)
-            preds[k] = predict(fold_fit[k], held)
+            scores[k][test] = fold_scores[k]
             parts[k].append(preds[k].assign(_order=test))
         if nested:
-            post = model_posterior(
-                train, fold_fit["none"], menu=[k for k in models if k != "none"], prior_none=prior_none
-            )
             best = max(post.probabilities, key=post.probabilities.get)
             for _ in test:
                 chosen.append(best)
@@ -172,7 +188,7 @@ def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MA
     cv = {k: CrossValidation(k, scores[k], _ordered(parts[k])) for k in models}
     if not nested:
         return cv, None
-    order = np.concatenate(folds(design.n, max_folds))
+    order = np.concatenate(groups)
     rank = np.argsort(order)
     return cv, NestedCrossValidation(
         [chosen[i] for i in rank],

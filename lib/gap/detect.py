@@ -206,67 +206,139 @@ def signatures(design, base, menu=None):
 
 
 @dataclass(frozen=True)
-class NullBank:
-    """The detection's statistic on null tables simulated from the fitted baseline.
+class Track:
+    """One test on the null tables: the data's statistic and the null tables' (larger is more extreme)."""
 
-    Attributes
-    ----------
-    statistics : array
-        The statistic on each null table drawn, in order. [nats]
-    log_bf : list of dict
-        Each null table's log Bayes factors against the baseline (for decisions
-        and the power of the design).
-    n_max : int
-        The null tables the test allows; fewer were drawn when the answer settled early.
-    observed : float
-        The data's statistic the bank was drawn against. [nats]
-    """
-
-    statistics: np.ndarray
-    log_bf: list
-    n_max: int
     observed: float
+    values: np.ndarray
+    n_max: int
 
     @property
     def complete(self):
-        return self.statistics.size == self.n_max
+        return self.values.size == self.n_max
 
     @property
     def exceed(self):
         """Null statistics at or above the data's."""
-        return int(np.sum(self.statistics >= self.observed))
+        return int(np.sum(self.values >= self.observed))
 
     def p_value(self):
         """Monte Carlo p-value; Besag & Clifford's ``h / k`` when the draw stopped early."""
         if self.complete:
             return float((1.0 + self.exceed) / (self.n_max + 1.0))
-        return float(self.exceed / self.statistics.size)
+        return float(self.exceed / self.values.size)
 
     def critical(self, alpha=ALPHA):
         """The statistic a table must exceed to be detected (needs the complete bank)."""
-        return critical_value(self.statistics, alpha) if self.complete else float("nan")
+        return critical_value(self.values, alpha) if self.complete else float("nan")
+
+
+TRACKS = ("detection", "misfit")
+ROBUST_TABLES = 19
+"""The robust likelihood's tests are drawn on the first 19 null tables only (a Monte Carlo test at 5 %)."""
+"""The bank's tests: the detection (the menu's summed Bayes factors) and the baseline's misfit."""
+
+
+@dataclass(frozen=True)
+class NullBank:
+    """The diagnosis' tests on null tables simulated from the fitted baseline.
+
+    Attributes
+    ----------
+    tracks : dict
+        ``{"detection": Track, "misfit": Track}``, and with the robust likelihood also
+        ``"robust_detection"`` and ``"robust_misfit"``. The detection's statistic is the
+        log of the menu's summed Bayes factors; the misfit's is minus the baseline's
+        maximised log-likelihood (a parametric-bootstrap goodness-of-fit test).
+    log_bf : list of dict
+        Each null table's log Bayes factors against the baseline (decisions and power).
+    robust_log_bf : list of dict or None
+    n_max : int
+        The null tables the tests allow; fewer were drawn when every answer settled early.
+    """
+
+    tracks: dict
+    log_bf: list
+    robust_log_bf: list | None
+    n_max: int
+
+    @property
+    def statistics(self):
+        """The detection's statistic on each null table drawn. [nats]"""
+        return self.tracks["detection"].values
+
+    @property
+    def observed(self):
+        return self.tracks["detection"].observed
+
+    @property
+    def complete(self):
+        return self.tracks["detection"].complete
+
+    @property
+    def exceed(self):
+        return self.tracks["detection"].exceed
+
+    def p_value(self, track="detection"):
+        return self.tracks[track].p_value()
+
+    def critical(self, alpha=ALPHA, track="detection"):
+        return self.tracks[track].critical(alpha)
 
 
 def stop_count(n_max, alpha=ALPHA):
-    """Null statistics at or above the data's that settle 'not detected' (``floor(alpha (n + 1))``)."""
+    """Null statistics at or above the data's that settle 'not rejected' (``floor(alpha (n + 1))``)."""
     return int(math.floor(alpha * (n_max + 1) + 1e-9))
 
 
-def null_table_posterior(args):
-    """The statistic and the log Bayes factors on one null table (a picklable task)."""
-    accidents, vehicles, base_params, seed_seq = args
+def table_statistics(design, start, outliers=None):
+    """The tests' statistics on one table: ``{track: value}``, and the log Bayes factors.
+
+    Returns
+    -------
+    stats : dict
+        ``detection`` (log summed Bayes factor) and ``misfit`` (minus the maximised
+        log-likelihood of the baseline), and the ``robust_`` ones when ``outliers`` is given.
+    log_bf, robust_log_bf : dict, dict or None
+    """
+    base = fit(design, start=start)
+    post = model_posterior(design, base.params)
+    stats = {"detection": post.statistic, "misfit": -base.loglik}
+    robust_log_bf = None
+    if outliers is not None:
+        robust = fit(design, start=base.params, outliers=outliers)
+        robust_post = model_posterior(design, robust.params, outliers=outliers)
+        stats.update({"robust_detection": robust_post.statistic, "robust_misfit": -robust.loglik})
+        robust_log_bf = robust_post.log_bf
+    return stats, post.log_bf, robust_log_bf
+
+
+def null_table_statistics(args):
+    """The tests' statistics on one null table (a picklable task).
+
+    The robust tests see the same table with each accident replaced, with the outlier
+    component's prior probability, by an outlier (both distances drawn evenly over its
+    range at the recording step): the robust model's own null.
+    """
+    accidents, vehicles, base_params, seed_seq, outliers = args
     rng = np.random.default_rng(seed_seq)
     truth = Truth(**{k: getattr(base_params, k) for k in BASE})  # braking distances recorded with noise too
     table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
-    d = design_from_table(table, vehicles)
-    post = model_posterior(d, fit(d, start=base_params).params)
-    return post.statistic, post.log_bf
+    design = design_from_table(table, vehicles)
+    stats, log_bf, _ = table_statistics(design, base_params)
+    robust_log_bf = None
+    if outliers is not None:
+        robust_stats, _, robust_log_bf = table_statistics(
+            outliers.contaminate(design, rng), base_params, outliers
+        )
+        stats.update({k: v for k, v in robust_stats.items() if k.startswith("robust_")})
+    return stats, log_bf, robust_log_bf
 
 
 def bootstrap_null(
-    accidents, vehicles, base, observed, n_max, seed, n_jobs=1, stop_early=True, progress=False
+    accidents, vehicles, base, observed, n_max, seed, n_jobs=1, stop_early=True, progress=False, outliers=None
 ):
-    """The :class:`NullBank` of a table: null tables drawn until the detection is settled.
+    """The :class:`NullBank` of a table: null tables drawn until its tests are settled.
 
     Parameters
     ----------
@@ -274,36 +346,113 @@ def bootstrap_null(
         The table (its design is kept: surfaces, cars, reported speeds, braking distances).
     base : Fit
         The fitted baseline the null tables are drawn from.
-    observed : float
-        The data's statistic. [nats]
+    observed : dict
+        The data's statistics, ``{track: value}`` (:func:`table_statistics`).
     n_max : int
-        Null tables allowed (the p-value is at least ``1 / (n_max + 1)``).
+        Null tables allowed (a p-value is at least ``1 / (n_max + 1)``).
     seed : int
     n_jobs : int
         Local workers; the tables are drawn in chunks and the result is the same
         whatever their number (each table has its own seed, the stop is decided in order).
     stop_early : bool
-        Stop once ``stop_count`` null statistics reach the data's (the answer is
-        then "not detected" whatever follows); False draws all (the power of the
-        design needs the complete bank).
+        Stop once every test has ``stop_count`` null statistics at or above the data's
+        (every answer is then "not rejected" whatever follows); False draws all (the
+        power of the design needs the complete bank).
+    outliers : lib.gap.likelihood.Outliers, optional
+        Also the robust likelihood's tests.
 
     Returns
     -------
     NullBank
     """
     seeds = np.random.SeedSequence(seed).spawn(n_max)
-    h = stop_count(n_max)
     chunk = max(4, 2 * (n_jobs if n_jobs > 0 else 2))
-    stats, bfs = [], []
+    values = {k: [] for k in observed}
+    bfs, robust_bfs = [], []
     bar = "null tables" if progress else None
+
+    track_max = {k: min(n_max, ROBUST_TABLES) if k.startswith("robust_") else n_max for k in values}
+    track_stop = {k: max(stop_count(track_max[k]), 1) for k in values}
+
+    def bank():
+        tracks = {k: Track(float(observed[k]), np.array(v), track_max[k]) for k, v in values.items()}
+        return NullBank(tracks, bfs, robust_bfs if outliers is not None else None, n_max)
+
     for start in range(0, n_max, chunk):
-        items = [(accidents, vehicles, base.params, ss) for ss in seeds[start : start + chunk]]
-        for statistic, log_bf in run_parallel(null_table_posterior, items, n_jobs=n_jobs, progress=bar):
-            stats.append(statistic)
+        items = [
+            (accidents, vehicles, base.params, ss, outliers if start + k < ROBUST_TABLES else None)
+            for k, ss in enumerate(seeds[start : start + chunk])
+        ]
+        for stats, log_bf, robust_log_bf in run_parallel(
+            null_table_statistics, items, n_jobs=n_jobs, progress=bar
+        ):
+            for k in values:
+                if k in stats:
+                    values[k].append(stats[k])
             bfs.append(log_bf)
-            if stop_early and sum(v >= observed for v in stats) >= max(h, 1):
-                return NullBank(np.array(stats), bfs, n_max, float(observed))
-    return NullBank(np.array(stats), bfs, n_max, float(observed))
+            if robust_log_bf is not None:
+                robust_bfs.append(robust_log_bf)
+            settled = all(
+                len(values[k]) >= track_max[k] or sum(v >= observed[k] for v in values[k]) >= track_stop[k]
+                for k in values
+            )
+            if stop_early and settled:
+                return bank()
+    return bank()
+
+
+MISFIT_VERDICTS = {
+    "fits": "the baseline fits: its misfit is not rejected and no effect is detected",
+    "explained": "the baseline does not fit, and the named effect explains it (its own fit is not rejected)",
+    "unexplained": "the baseline does not fit, and no menu effect explains it",
+    "undecided": "not enough data to tell: an effect is detected, but the baseline's fit is not rejected",
+}
+"""The four verdicts on misfit and cause."""
+
+
+def verdict(misfit_rejected, effect, effect_misfit_rejected):
+    """Which of :data:`MISFIT_VERDICTS` holds (``effect_misfit_rejected`` None: not measured)."""
+    if not misfit_rejected:
+        return "fits" if effect == "none" else "undecided"
+    if effect == "none" or effect_misfit_rejected in (None, True):
+        return "unexplained"
+    return "explained"
+
+
+def _effect_null_loglik(args):
+    accidents, vehicles, params, seed_seq, outliers = args
+    rng = np.random.default_rng(seed_seq)
+    truth = Truth(**{k: getattr(params, k) for k in BASE}, effect=params.effect, magnitude=params.magnitude)
+    table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
+    d = design_from_table(table, vehicles)
+    if outliers is not None:
+        d = outliers.contaminate(d, rng)
+    return -fit(d, params.effect, start=params, outliers=outliers).loglik
+
+
+def model_misfit(accidents, vehicles, fitted, n_max, seed, n_jobs=1, outliers=None):
+    """Goodness of fit of one fitted model by parametric bootstrap: the p-value of its misfit.
+
+    Tables are simulated from ``fitted`` (a :class:`lib.gap.fitting.Fit` of the baseline or
+    of an effect, at its maximum-likelihood parameters) and refitted (with ``outliers``, the
+    robust likelihood, when ``fitted`` was); the statistic is minus the maximised
+    log-likelihood. All ``n_max`` tables are drawn.
+
+    Returns
+    -------
+    Track
+    """
+    seeds = np.random.SeedSequence([seed, 7]).spawn(n_max)
+    items = [(accidents, vehicles, fitted.params, ss, outliers) for ss in seeds]
+    values = np.array(run_parallel(_effect_null_loglik, items, n_jobs=n_jobs))
+    return Track(-float(fitted.loglik), values, n_max)
+
+
+def fit_effect_robust(design, robust_base, effect, outliers):
+    """``effect`` fitted with the robust likelihood from the robust baseline; never worse than it."""
+    start = replace(robust_base.params, effect=effect, magnitude=null_magnitude(effect))
+    f = fit(design, effect, start=start, outliers=outliers)
+    return f if f.loglik >= robust_base.loglik else Fit(start, robust_base.loglik, f.converged, f.n_evals)
 
 
 def decide(posterior, p_value, alpha=ALPHA):

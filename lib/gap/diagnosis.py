@@ -19,15 +19,33 @@ import numpy as np
 import pandas as pd
 
 from lib.gap import effects
+from lib.gap.anomalies import anomalies, as_json
 from lib.gap.crossval import cross_validate, cross_validate_menu, share_removed
 from lib.gap.design import Design, design_from_table
-from lib.gap.detect import ALPHA, bootstrap_null, decide, fit_menu, lrt, score_statistics
+from lib.gap.detect import (
+    ALPHA,
+    MISFIT_VERDICTS,
+    bootstrap_null,
+    decide,
+    fit_effect_robust,
+    fit_menu,
+    lrt,
+    model_misfit,
+    score_statistics,
+    verdict,
+)
 from lib.gap.fitting import fit, fit_nested
-from lib.gap.likelihood import Params
+from lib.gap.likelihood import Outliers, Params, loglik
 from lib.gap.posterior import CREDIBLE_LEVEL, indistinguishable, model_posterior
 from lib.gap.power import N_POWER, design_power
 from lib.ranges import BASE, PLAUSIBLE
 
+VERDICT_WORDS = {
+    "fits": "the baseline fits them",
+    "explained": "the baseline does not fit them, and the named effect explains it",
+    "unexplained": "the baseline does not fit them, and no menu effect explains it",
+    "undecided": "not enough data to tell (an effect is detected, the baseline's fit is not rejected)",
+}
 UNSEEN_POWER = 0.5
 """An effect the design names less often than this at the top of its range is one it cannot see."""
 
@@ -65,6 +83,12 @@ class Diagnosis:
     parameters: pd.DataFrame = field(default=None, repr=False)
     probes: pd.DataFrame | None = field(default=None, repr=False)
     design: Design = field(default=None, repr=False)
+    misfit_p: float = float("nan")  # the baseline's goodness of fit (parametric bootstrap)
+    effect_misfit_p: float | None = None  # the named effect's own fit, when the baseline's is rejected
+    verdict: str = "fits"  # lib.gap.detect.MISFIT_VERDICTS
+    anomalies: list | None = field(default=None, repr=False)  # lib.gap.anomalies.Anomaly per accident
+    robust: dict | None = field(default=None, repr=False)  # the answer with the robust likelihood
+    bank: object = field(default=None, repr=False)  # lib.gap.detect.NullBank
 
     @property
     def gap_removed(self):
@@ -92,16 +116,12 @@ class Diagnosis:
     def summary(self):
         """The one-paragraph verdict (notebook 07, the command line and the report's index print it)."""
         p = self.probabilities
-        ranked = [k for k, _ in self.posterior.ranked()]
-        first = ranked[0]
-        text = f"Sim-to-real diagnosis of the {self.design.n} accidents: "
-        if self.detected:
-            text += f"the baseline does not reproduce them (detection p = {self.p_value:.3f}"
-        else:
-            text += f"no effect is detected (detection p = {self.p_value:.3f}"
-        text += (
-            f"; out-of-sample rest-position gap {self.gap_before_m:.2f} m against the baseline's own "
-            f"noise floor of {self.baseline_floor_m:.2f} m). "
+        first = self.posterior.ranked()[0][0]
+        text = (
+            f"Sim-to-real diagnosis of the {self.design.n} accidents: {VERDICT_WORDS[self.verdict]} "
+            f"(the baseline's misfit p = {self.misfit_p:.3f}; detection p = {self.p_value:.3f}; "
+            f"out-of-sample rest-position gap {self.gap_before_m:.2f} m against the baseline's own noise "
+            f"floor of {self.baseline_floor_m:.2f} m). "
         )
         text += f"Most probable: {first} ({p[first]:.2f})"
         if self.effect != "none":
@@ -110,6 +130,8 @@ class Diagnosis:
                 f"; named: {self.effect}, {m['name']} {m['value']:.3g} {m['unit']} "
                 f"[{m['low']:.3g}, {m['high']:.3g}] ({100 * self.credible_level:.0f} % credible)"
             )
+            if self.effect_misfit_p is not None:
+                text += f", whose own misfit p = {self.effect_misfit_p:.3f}"
             if self.indistinguishable_from:
                 text += f", hardly distinguishable from {', '.join(self.indistinguishable_from)}"
         text += f". {100 * self.credible_level:.0f} % credible set: {', '.join(self.credible_set())}."
@@ -118,6 +140,21 @@ class Diagnosis:
             text += (
                 f" This design cannot see {', '.join(unseen)} (named less than half the time at the top "
                 "of their realistic ranges): their posterior stays near their prior share."
+            )
+        flagged = [a for a in self.anomalies or () if a.anomalous]
+        if flagged:
+            outside = [a.case for a in flagged if not a.within_physical]
+            text += (
+                f" Accidents the fitted model does not reproduce (left-out predictive p < 0.01): "
+                f"{', '.join(str(a.case) for a in flagged)}"
+                + (f"; outside every physical parameter: {', '.join(map(str, outside))}" if outside else "")
+                + "."
+            )
+        if self.robust is not None:
+            r = self.robust
+            text += (
+                f" With an outlier component ({r['outlier_share']:.0%} prior per accident): "
+                f"{VERDICT_WORDS[r['verdict']]}, named {r['effect']} (p = {r['p_value']:.3f})."
             )
         if np.isfinite(self.gap_after_nested_m):
             text += (
@@ -173,6 +210,12 @@ class Diagnosis:
                 k: {key: v[key] for key in ("at_top", "magnitude_50", "magnitude_90", "accidents_for_90")}
                 for k, v in self.power.items()
             },
+            "misfit": {"p_value": self.misfit_p, "rejected": bool(self.misfit_p <= ALPHA)},
+            "effect_misfit_p_value": self.effect_misfit_p,
+            "verdict": self.verdict,
+            "verdict_text": MISFIT_VERDICTS[self.verdict],
+            "anomalous_cases": None if self.anomalies is None else as_json(self.anomalies),
+            "robust": self.robust,
             "ranking": self.ranking.to_dict(orient="records"),
             "gap_by_observable": {
                 "striking_rest_m": {"before": _rms(cvb["d1_err"]), "after": _rms(named["d1_err"])},
@@ -248,6 +291,8 @@ def diagnose(
     power=True,
     n_power=N_POWER,
     nested=True,
+    robust=True,
+    check_cases=True,
 ):
     """The sim-to-real diagnosis of an accident table (see :mod:`lib.gap`).
 
@@ -282,6 +327,12 @@ def diagnose(
     nested : bool
         Also choose a model inside each leave-one-out fold (the gap without
         selection bias; one posterior per fold).
+    robust : bool
+        Also the answer with the robust likelihood (an outlier component per
+        accident, :class:`lib.gap.likelihood.Outliers`), on the same null tables.
+    check_cases : bool
+        Also each accident's left-out predictive check and what would reconcile
+        the anomalous ones (:mod:`lib.gap.anomalies`).
 
     Returns
     -------
@@ -293,23 +344,39 @@ def diagnose(
     fits = fit_menu(design, base=base, scores=scores)
     stats = lrt(fits)
     post = model_posterior(design, base.params, prior_none=prior_none)
+    observed = {"detection": post.statistic, "misfit": -base.loglik}
+    outliers = Outliers() if robust else None
+    if robust:
+        robust_base = fit(design, start=base.params, outliers=outliers)
+        robust_post = model_posterior(design, robust_base.params, prior_none=prior_none, outliers=outliers)
+        observed.update({"robust_detection": robust_post.statistic, "robust_misfit": -robust_base.loglik})
     bank = bootstrap_null(
         accidents,
         vehicles,
         base,
-        post.statistic,
+        observed,
         n_boot,
         seed,
         n_jobs=n_jobs,
         stop_early=not power,
         progress=progress,
+        outliers=outliers,
     )
     p_value = bank.p_value()
     detected = p_value <= ALPHA
     effect = decide(post, p_value)
     indist = indistinguishable(post.probabilities, effect)
+    misfit_p = bank.p_value("misfit")
+    effect_misfit_p = None
+    if effect != "none" and misfit_p <= ALPHA:
+        effect_misfit_p = model_misfit(accidents, vehicles, fits[effect], n_boot, seed, n_jobs).p_value()
+    robust_answer = None
+    if robust:
+        robust_answer = _robust_answer(
+            accidents, vehicles, design, bank, robust_base, robust_post, outliers, n_boot, seed, n_jobs
+        )
     if detected or full_ranking:
-        cv, nested = cross_validate_menu(design, fits, prior_none=prior_none, nested=nested)
+        cv, nested = cross_validate_menu(design, fits, prior_none=prior_none, nested=nested, n_jobs=n_jobs)
     else:
         cv, nested = {"none": cross_validate(design, base)}, None
     base_score = cv["none"].score
@@ -359,6 +426,7 @@ def diagnose(
             accidents, vehicles, base, bank, post.prior, n_tables=n_power, seed=seed + 1, n_jobs=n_jobs
         )
     after = cv.get(effect, cv["none"])
+    effect_misfit_rejected = None if effect_misfit_p is None else effect_misfit_p <= ALPHA
     return Diagnosis(
         effect=effect,
         phase=phase,
@@ -389,7 +457,41 @@ def diagnose(
         parameters=parameter_edges(design, base),
         probes=where_it_lies(design, base, cv["none"]) if probes else None,
         design=design,
+        misfit_p=misfit_p,
+        effect_misfit_p=effect_misfit_p,
+        verdict=verdict(misfit_p <= ALPHA, effect, effect_misfit_rejected),
+        anomalies=anomalies(design, base, seed=seed) if check_cases else None,
+        robust=robust_answer,
+        bank=bank,
     )
+
+
+def _robust_answer(
+    accidents, vehicles, design, bank, robust_base, robust_post, outliers, n_boot, seed, n_jobs
+):
+    """The answer with the robust likelihood: the same tests on the same null tables, and outliers named."""
+    p_value = bank.p_value("robust_detection")
+    misfit_p = bank.p_value("robust_misfit")
+    effect = decide(robust_post, p_value)
+    effect_misfit_p = None
+    if effect != "none" and misfit_p <= ALPHA:
+        fitted = fit_effect_robust(design, robust_base, effect, outliers)
+        effect_misfit_p = model_misfit(accidents, vehicles, fitted, n_boot, seed, n_jobs, outliers).p_value()
+    _, _, inlier = outliers.combine(loglik(robust_base.params, design))
+    return {
+        "effect": effect,
+        "detected": p_value <= ALPHA,
+        "p_value": p_value,
+        "misfit": {"p_value": misfit_p, "rejected": misfit_p <= ALPHA},
+        "verdict": verdict(
+            misfit_p <= ALPHA, effect, None if effect_misfit_p is None else effect_misfit_p <= ALPHA
+        ),
+        "posterior": dict(robust_post.probabilities),
+        "credible_set": robust_post.credible_set(),
+        "outlier_share": outliers.share,
+        "outlier_probability": {int(c): float(1 - w) for c, w in zip(design.case, inlier, strict=True)},
+        "baseline": {k: getattr(robust_base.params, k) for k in BASE},
+    }
 
 
 def where_it_lies(design, base, cv_base):

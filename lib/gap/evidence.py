@@ -29,7 +29,7 @@ importance sampling (:func:`importance_log_z`) where it is reported.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -48,6 +48,8 @@ U_BOUND = 12.0
 """Largest |u| of the logit coordinates (a parameter within 6e-6 of its bound)."""
 VALUE_NOISE = 1e-7
 """Changes of the log posterior smaller than this are the adaptive quadrature's noise. [nats]"""
+REUSE_CURVATURE = 0.05
+"""A curvature measured within this of the mode (logit units, each coordinate) serves at the mode."""
 NEWTON_FLOOR = 0.05
 """Least curvature of the Newton matrix in logit coordinates (a damping where the posterior is flat)."""
 
@@ -65,9 +67,11 @@ class Space:
     span: np.ndarray
     held: np.ndarray  # the kernel's parameter vector with the fixed values
     index: np.ndarray  # positions of ``names`` in the kernel's parameter vector
+    outliers: object = None  # lib.gap.likelihood.Outliers: the robust likelihood, or None
+    fraction: float | None = None  # the effect acts in this share of the accidents only (a mixture)
 
     @classmethod
-    def of(cls, design, fixed=None):
+    def of(cls, design, fixed=None, outliers=None):
         fixed = dict(fixed or {})
         present = set(design.surface.tolist())
         absent = {"mu_icy"} if 0 not in present else set()
@@ -76,7 +80,7 @@ class Space:
         held = Params(**{**START, **fixed}).kernel_vector()
         low = np.array([PLAUSIBLE[k][0] for k in names])
         span = np.array([PLAUSIBLE[k][1] - PLAUSIBLE[k][0] for k in names])
-        return cls(names, low, span, held, np.array([BASE.index(k) for k in names], dtype=int))
+        return cls(names, low, span, held, np.array([BASE.index(k) for k in names], dtype=int), outliers)
 
     def to_u(self, params):
         values = np.array([getattr(params, k) for k in self.names])
@@ -101,10 +105,48 @@ def _value_grad(space, design, effect, magnitude, u, cache):
     th = space.held.copy()
     th[space.index] = space.low + space.span * s
     th[K.P_MAGNITUDE] = magnitude if effect != "none" else 0.0
-    out = loglik_kernel_call(K.EFFECT_CODES[effect], th, design, cache, 1e-6, K.GRAD_SHARED)
-    value = float(out[:, K.G_VALUE].sum() + np.sum(_log_logistic_density(u)))
-    grad = out[:, K.G_GRAD :].sum(axis=0)[space.index] * space.span * s * (1 - s) + (1 - 2 * s)
+    mixed = space.fraction is not None and effect != "none"
+    # A mixture keeps two mode caches, the effect's and the baseline's (rows of ``cache``).
+    own = cache if cache.ndim == 1 else cache[0 if mixed else 1]
+    out = loglik_kernel_call(K.EFFECT_CODES[effect], th, design, own, 1e-6, K.GRAD_SHARED)
+    values, grads = out[:, K.G_VALUE], out[:, K.G_GRAD :]
+    if mixed:
+        values, grads = _mixture(space.fraction, th, design, values, grads, cache[1])
+    if space.outliers is None:
+        total, summed = values.sum(), grads.sum(axis=0)
+    else:
+        robust, summed, _ = space.outliers.combine(values, grads)
+        total = robust.sum()
+    value = float(total + np.sum(_log_logistic_density(u)))
+    grad = summed[space.index] * space.span * s * (1 - s) + (1 - 2 * s)
     return value, grad
+
+
+def _mixture(fraction, th, design, values, grads, cache):
+    """Per accident, the effect with probability ``fraction`` and the baseline otherwise.
+
+    ``log((1 - f) p_i(0) + f p_i(m))`` and its gradient, weighting each part's by its
+    share of the accident's likelihood (the baseline's mode cache is its own).
+    """
+    base_th = th.copy()
+    base_th[K.P_MAGNITUDE] = 0.0
+    out0 = loglik_kernel_call(K.EFFECT_NONE, base_th, design, cache, 1e-6, K.GRAD_SHARED)
+    a = np.log1p(-fraction) + out0[:, K.G_VALUE] if fraction < 1.0 else np.full(design.n, -np.inf)
+    b = np.log(fraction) + values if fraction > 0.0 else np.full(design.n, -np.inf)
+    total = np.logaddexp(a, b)
+    acted = np.exp(b - total)
+    return total, (1.0 - acted)[:, None] * out0[:, K.G_GRAD :] + acted[:, None] * grads
+
+
+def acted_probability(fraction, params, design):
+    """Per accident, the posterior probability that a partial effect acted there, at ``params``."""
+    th = params.kernel_vector()
+    values = loglik_kernel_call(params.code, th, design, None, 1e-6, K.GRAD_NONE)[:, K.G_VALUE]
+    base_th = th.copy()
+    base_th[K.P_MAGNITUDE] = 0.0
+    base = loglik_kernel_call(K.EFFECT_NONE, base_th, design, None, 1e-6, K.GRAD_NONE)[:, K.G_VALUE]
+    b = np.log(fraction) + values
+    return np.exp(b - np.logaddexp(np.log1p(-fraction) + base, b))
 
 
 def _curvature(space, design, effect, magnitude, u, cache, grad=None, step=1e-5):
@@ -168,10 +210,13 @@ def laplace_log_z(space, design, effect, magnitude, u0, cache, curvature=None, m
     u = np.clip(np.asarray(u0, float), -U_BOUND, U_BOUND)
     value, grad = _value_grad(space, design, effect, magnitude, u, cache)
     fresh = curvature is None
+    measured_at = None  # where the curvature was last measured (None: carried from elsewhere)
     if fresh:
         curvature = _curvature(space, design, effect, magnitude, u, cache, grad)
+        measured_at = u.copy()
+    measured = curvature
+    newton = _positive(curvature, NEWTON_FLOOR)[0]
     for _ in range(max_iter):
-        newton, _ = _positive(curvature, NEWTON_FLOOR)
         step = np.linalg.solve(newton, grad)
         if grad @ step < 1e-6:  # Newton decrement: log Z cannot rise by more than this
             break
@@ -186,16 +231,23 @@ def laplace_log_z(space, design, effect, magnitude, u0, cache, curvature=None, m
         else:  # no ascent along the step
             if fresh:
                 break  # even with a fresh curvature: at the mode to the quadrature's precision
-            curvature, fresh = _curvature(space, design, effect, magnitude, u, cache, grad), True
+            measured = _curvature(space, design, effect, magnitude, u, cache, grad)
+            measured_at, fresh = u.copy(), True
+            newton = _positive(measured, NEWTON_FLOOR)[0]
             continue
         u, value, grad = trial, v_trial, g_trial
-        # A step that had to be halved says the carried curvature is stale: measure it afresh.
-        fresh = t < 1.0
-        if fresh:
-            curvature = _curvature(space, design, effect, magnitude, u, cache, grad)
+        if t < 1.0:  # a halved step says the carried curvature is stale: measure it afresh
+            measured = _curvature(space, design, effect, magnitude, u, cache, grad)
+            measured_at, fresh = u.copy(), True
+            newton = _positive(measured, NEWTON_FLOOR)[0]
+        else:
+            fresh = False
     if log_det is None:
-        curvature = _curvature(space, design, effect, magnitude, u, cache, grad)
-        log_det = float(np.sum(np.log(_positive(curvature)[1])))
+        # The curvature's determinant is measured at the mode, unless it was measured close to it.
+        if measured_at is None or np.max(np.abs(u - measured_at)) > REUSE_CURVATURE:
+            measured = _curvature(space, design, effect, magnitude, u, cache, grad)
+        log_det = float(np.sum(np.log(_positive(measured)[1])))
+    curvature = measured
     return value + 0.5 * d * math.log(2 * math.pi) - 0.5 * log_det, u, curvature, log_det
 
 
@@ -244,7 +296,7 @@ class Evidence:
 
 FALL_CHECK = 3.0
 """A fall of log Z(m) by more than this from the neighbouring node is checked by a walk. [nats]"""
-NEGLIGIBLE = 25.0
+NEGLIGIBLE = 12.0
 """A node this far below the largest of a falling log Z(m) ends the walk along the range. [nats]"""
 REFINE_TOLERANCE = 0.01
 """Refine the magnitude's nodes until two interpolations' integrals agree to this share."""
@@ -267,7 +319,9 @@ def _interval_integrals(xs, ys):
     return cubic_int, linear_int
 
 
-def effect_evidence(design, effect, start, fixed=None, n_nodes=N_NODES, baseline=None):
+def effect_evidence(
+    design, effect, start, fixed=None, n_nodes=N_NODES, baseline=None, outliers=None, fraction=None
+):
     """The evidence of ``effect`` (or of the baseline, ``none``) on ``design``.
 
     Parameters
@@ -282,13 +336,18 @@ def effect_evidence(design, effect, start, fixed=None, n_nodes=N_NODES, baseline
         Magnitude nodes across the realistic range before refinement.
     baseline : tuple, optional
         What :func:`laplace_log_z` returned for the baseline on this design.
+    outliers : lib.gap.likelihood.Outliers, optional
+        The robust likelihood (an outlier component per accident).
+    fraction : float, optional
+        The effect acts in this share of the accidents (each independently), the
+        baseline in the rest.
 
     Returns
     -------
     Evidence
     """
-    space = Space.of(design, fixed)
-    cache = np.full(design.n, np.nan)
+    space = replace(Space.of(design, fixed, outliers), fraction=fraction)
+    cache = np.full(design.n if fraction is None else (2, design.n), np.nan)
     if baseline is None:
         baseline = laplace_log_z(space, design, "none", 0.0, space.to_u(start), cache)
     log_z0, u0, curv0, _ = baseline
@@ -365,14 +424,14 @@ def effect_evidence(design, effect, start, fixed=None, n_nodes=N_NODES, baseline
     return Evidence(effect, log_z0 + log_bf, log_bf, grid, density, xs, values)
 
 
-def menu_evidence(design, start, menu, fixed=None, n_nodes=N_NODES):
+def menu_evidence(design, start, menu, fixed=None, n_nodes=N_NODES, outliers=None):
     """The evidence of the baseline and of every effect of ``menu``: ``{id: Evidence}``."""
-    space = Space.of(design, fixed)
+    space = Space.of(design, fixed, outliers)
     cache = np.full(design.n, np.nan)
     baseline = laplace_log_z(space, design, "none", 0.0, space.to_u(start), cache)
-    out = {"none": effect_evidence(design, "none", start, fixed, baseline=baseline)}
+    out = {"none": effect_evidence(design, "none", start, fixed, baseline=baseline, outliers=outliers)}
     for eid in menu:
-        out[eid] = effect_evidence(design, eid, start, fixed, n_nodes, baseline=baseline)
+        out[eid] = effect_evidence(design, eid, start, fixed, n_nodes, baseline=baseline, outliers=outliers)
     return out
 
 

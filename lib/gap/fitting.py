@@ -67,7 +67,7 @@ def fit_box(design, effect, x, kind="plausible", fixed_magnitude=None):
     return box
 
 
-def fit(design, effect="none", start=None, kind="plausible", fixed_magnitude=None):
+def fit(design, effect="none", start=None, kind="plausible", fixed_magnitude=None, outliers=None):
     """Maximum-likelihood calibration of the shared parameters (and the effect's magnitude).
 
     Parameters
@@ -83,6 +83,8 @@ def fit(design, effect="none", start=None, kind="plausible", fixed_magnitude=Non
         ``plausible`` or ``physical`` bounds (see :func:`bounds`).
     fixed_magnitude : float, optional
         Hold the magnitude (profile likelihood).
+    outliers : lib.gap.likelihood.Outliers, optional
+        Fit the robust likelihood (an outlier component per accident).
 
     Returns
     -------
@@ -106,10 +108,14 @@ def fit(design, effect="none", start=None, kind="plausible", fixed_magnitude=Non
         nonlocal evals
         evals += 1
         ll, g = loglik_and_grad(Params.from_vector(x, effect), design, cache)
-        value = -np.sum(ll)
+        if outliers is None:
+            value, grad = -np.sum(ll), -g.sum(axis=0)
+        else:
+            robust, summed, _ = outliers.combine(ll, g)
+            value, grad = -np.sum(robust), -summed
         if not np.isfinite(value):
             return 1e12, np.zeros_like(x)
-        return value, -g.sum(axis=0)
+        return value, grad
 
     res = minimize(
         objective, x0, jac=True, method="L-BFGS-B", bounds=box, options={"maxiter": 400, "ftol": 1e-10}

@@ -9,13 +9,13 @@ both distances).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 from scipy.special import logsumexp
 
-from lib.data import SPEED_STEP_KMH
+from lib.data import DISTANCE_STEP_M, SPEED_STEP_KMH
 from lib.gap import _kernels as K
 from lib.gap import effects
 from lib.ranges import BASE
@@ -74,6 +74,66 @@ class Params:
     def code(self):
         """The effect's code in the compiled model."""
         return K.EFFECT_CODES[self.effect]
+
+
+OUTLIER_SHARE = 0.05
+"""Prior probability that an accident is an outlier (recorded or behaving outside the model)."""
+OUTLIER_RANGE_M = 30.0
+"""An outlier's recorded distances are anything from 0 to this, each, at the table's 0.1 m step. [m]"""
+
+
+@dataclass(frozen=True)
+class Outliers:
+    """A robust likelihood: each accident follows the model, or with prior ``share`` is an outlier.
+
+    An outlier's two recorded distances are spread evenly over 0 to ``range_m`` at
+    the recording step, so its log-likelihood is ``2 log(step / range_m)`` whatever
+    the parameters (-11.8 nats at the defaults): an accident the model would give
+    less than that no longer pulls the shared parameters, and the posterior
+    probability that it is an outlier says so.
+    """
+
+    share: float = OUTLIER_SHARE
+    range_m: float = OUTLIER_RANGE_M
+
+    @property
+    def log_density(self):
+        return 2.0 * np.log(DISTANCE_STEP_M / self.range_m)
+
+    def contaminate(self, design, rng):
+        """``design`` with each accident made an outlier with probability ``share`` (distances redrawn)."""
+        hit = rng.uniform(size=design.n) < self.share
+        if not hit.any():
+            return design
+        d1, d2 = (
+            np.round(rng.uniform(0.0, self.range_m, design.n) / DISTANCE_STEP_M) * DISTANCE_STEP_M
+            for _ in range(2)
+        )
+        return replace(design, d1=np.where(hit, d1, design.d1), d2=np.where(hit, d2, design.d2))
+
+    def combine(self, values, grads=None):
+        """Per-accident robust log-likelihoods, and the gradient summed with the in-model weights.
+
+        Parameters
+        ----------
+        values : array (n,)
+            Each accident's log-likelihood under the model. [nats]
+        grads : array (n, k), optional
+            Their gradients.
+
+        Returns
+        -------
+        values : array (n,)
+        grad : array (k,) or None
+        inlier : array (n,)
+            Each accident's probability of following the model, at these parameters.
+        """
+        a = np.log1p(-self.share) + np.asarray(values, float)
+        b = np.log(self.share) + self.log_density
+        total = np.logaddexp(a, b)
+        inlier = np.exp(a - total)
+        grad = None if grads is None else (inlier[:, None] * grads).sum(axis=0)
+        return total, grad, inlier
 
 
 def forward(p, design, speed, z):

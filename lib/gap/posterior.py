@@ -125,7 +125,7 @@ class ModelPosterior:
         return e.quantile(tail), e.quantile(0.5), e.quantile(1.0 - tail)
 
 
-def model_posterior(design, start, menu=None, prior_none=None, fixed=None):
+def model_posterior(design, start, menu=None, prior_none=None, fixed=None, outliers=None):
     """Evidence of every model and the posterior over them.
 
     Parameters
@@ -139,6 +139,8 @@ def model_posterior(design, start, menu=None, prior_none=None, fixed=None):
         Prior probability of the baseline (default an equal share with each effect).
     fixed : dict, optional
         Shared parameters held known (the yardstick).
+    outliers : lib.gap.likelihood.Outliers, optional
+        The robust likelihood (an outlier component per accident).
 
     Returns
     -------
@@ -146,7 +148,7 @@ def model_posterior(design, start, menu=None, prior_none=None, fixed=None):
     """
     menu = list(effects.MENU) if menu is None else list(menu)
     prior = prior_shares(menu, prior_none)
-    ev = menu_evidence(design, start, menu, fixed)
+    ev = menu_evidence(design, start, menu, fixed, outliers=outliers)
     log_post = {k: math.log(prior[k]) + ev[k].log_bf for k in prior}
     top = max(log_post.values())
     weights = {k: math.exp(v - top) for k, v in log_post.items()}

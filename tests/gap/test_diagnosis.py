@@ -70,12 +70,15 @@ def test_diagnosis_of_a_null_table_names_nothing(accidents, vehicles):
 def test_bootstrap_identical_in_parallel_and_stops_when_settled(accidents, vehicles):
     d = gap.design_from_table(accidents, vehicles)
     base = gap.fit(d)
-    serial = gap.bootstrap_null(accidents, vehicles, base, 0.0, 19, seed=3, n_jobs=1, stop_early=False)
-    parallel = gap.bootstrap_null(accidents, vehicles, base, 0.0, 19, seed=3, n_jobs=2, stop_early=False)
+    observed = {"detection": 0.0, "misfit": -base.loglik}
+    serial = gap.bootstrap_null(accidents, vehicles, base, observed, 19, seed=3, n_jobs=1, stop_early=False)
+    parallel = gap.bootstrap_null(accidents, vehicles, base, observed, 19, seed=3, n_jobs=2, stop_early=False)
     np.testing.assert_array_equal(serial.statistics, parallel.statistics)
     assert serial.complete and serial.p_value() == pytest.approx((1 + serial.exceed) / 20)
+    misfit = serial.tracks["misfit"]
+    assert misfit.complete and misfit.p_value() == pytest.approx((1 + misfit.exceed) / 20)
     # Against a statistic every null table reaches, the draw stops at the first stop_count tables.
-    low = gap.bootstrap_null(accidents, vehicles, base, -1e9, 19, seed=3, n_jobs=2)
+    low = gap.bootstrap_null(accidents, vehicles, base, {"detection": -1e9, "misfit": -1e9}, 19, seed=3, n_jobs=2)
     assert low.statistics.size == stop_count(19) == 1 and low.p_value() == 1.0
     np.testing.assert_array_equal(low.statistics, serial.statistics[:1])
 
