@@ -78,7 +78,9 @@ def test_bootstrap_identical_in_parallel_and_stops_when_settled(accidents, vehic
     misfit = serial.tracks["misfit"]
     assert misfit.complete and misfit.p_value() == pytest.approx((1 + misfit.exceed) / 20)
     # Against a statistic every null table reaches, the draw stops at the first stop_count tables.
-    low = gap.bootstrap_null(accidents, vehicles, base, {"detection": -1e9, "misfit": -1e9}, 19, seed=3, n_jobs=2)
+    low = gap.bootstrap_null(
+        accidents, vehicles, base, {"detection": -1e9, "misfit": -1e9}, 19, seed=3, n_jobs=2
+    )
     assert low.statistics.size == stop_count(19) == 1 and low.p_value() == 1.0
     np.testing.assert_array_equal(low.statistics, serial.statistics[:1])
 
