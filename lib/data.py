@@ -615,3 +615,61 @@ def masses_kg(accidents, vehicles):
     m1 = vehicles.loc[accidents["striking_type"], "mass_kg"].to_numpy(dtype=float)
     m2 = vehicles.loc[accidents["struck_type"], "mass_kg"].to_numpy(dtype=float)
     return m1, m2
+
+
+RESTITUTION_TESTS_CSV = DATA_DIR / "restitution_tests.csv"
+
+RESTITUTION_TEST_COLUMNS = (
+    Column("test", "int", minimum=1, description="row number (unique)"),
+    Column(
+        "struck_delta_v_lo_kmh", "float", "km/h", minimum=0.0, description="struck car's velocity change, low"
+    ),
+    Column(
+        "struck_delta_v_hi_kmh",
+        "float",
+        "km/h",
+        minimum=0.0,
+        description="struck car's velocity change, high",
+    ),
+    Column("e_lo", "float", "1", minimum=0.0, description="restitution, low end of the published band"),
+    Column("e_hi", "float", "1", minimum=0.0, description="restitution, high end of the published band"),
+)
+"""The columns of ``restitution_tests.csv`` (published crash tests); text columns
+``configuration`` and ``source`` follow."""
+
+
+def load_restitution_tests(path=None):
+    """Load published crash tests' restitution bands (``data/restitution_tests.csv``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per published band: the struck car's velocity change and the restitution,
+        each as (low, high), and its ``configuration`` and ``source`` as text.
+
+    Raises
+    ------
+    DataError
+        A missing source, a band whose low end lies above its high end, a restitution above 1.
+    """
+    raw = _read_rows(RESTITUTION_TESTS_CSV if path is None else path)
+    values, extra, lines = _parse_table(raw, RESTITUTION_TEST_COLUMNS, (), "test")
+    frame = pd.DataFrame({c.name: values[c.name] for c in RESTITUTION_TEST_COLUMNS})
+    for name in ("configuration", "source"):
+        if name not in extra:
+            raise DataError(f"{raw.path}: row {raw.header_line}: missing required column(s) '{name}'")
+        frame[name] = [cell.strip() for cell in extra[name]]
+    for line, (_, row) in zip(lines, frame.iterrows(), strict=True):
+        test = int(row["test"])
+        if not row["source"]:
+            raise DataError(
+                f"{raw.path}: row {line} (test {test}), column 'source': empty; every band needs one"
+            )
+        for lo, hi in (("struck_delta_v_lo_kmh", "struck_delta_v_hi_kmh"), ("e_lo", "e_hi")):
+            if row[lo] > row[hi]:
+                raise DataError(f"{raw.path}: row {line} (test {test}), column '{lo}': above '{hi}'")
+        if row["e_hi"] > 1.0:
+            raise DataError(f"{raw.path}: row {line} (test {test}), column 'e_hi': {row['e_hi']:g} above 1")
+    frame["test"] = frame["test"].astype(np.int64)
+    frame.attrs["source"] = str(raw.path)
+    return _normalised(frame, raw)

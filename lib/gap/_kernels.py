@@ -52,9 +52,10 @@ P_MU_ICY, P_MU_SNOWY, P_TAU, P_E0, P_SIGMA, P_MAGNITUDE = range(6)
 N_PARAMS = 6
 
 # One accident: surface (0 icy, 1 snowy), braking distance [m], masses [kg], recorded post-impact
-# distances [m], and whether each distance enters the likelihood (1.0) or is predicted (0.0).
-A_SURFACE, A_BRAKING, A_M1, A_M2, A_D1, A_D2, A_USE1, A_USE2 = range(8)
-N_ROW = 8
+# distances [m], whether each distance enters the likelihood (1.0) or is predicted (0.0), and a
+# measured road friction (a test skid's) with the sd of its log (0: not measured).
+A_SURFACE, A_BRAKING, A_M1, A_M2, A_D1, A_D2, A_USE1, A_USE2, A_MU_MEASURED, A_MU_LOG_SD = range(10)
+N_ROW = 10
 
 # Quadrature workspace of one accident: log weight, both distances, impact speed, z, the log
 # integrand itself, the friction and the integrand's slope in e0, at each (speed node, t node).
@@ -242,6 +243,10 @@ def log_integrand(code, th, row, speed, t):
     if row[A_USE2] > 0.5:
         lw += obs_logp(row[A_D2], d2, se)
         de0 += _obs_slope(row[A_D2], d2, se) * dd2
+    if row[A_MU_LOG_SD] > 0.0:
+        # A test skid's friction: log-normal about the road's (independent of e0, median and tau).
+        rm = (math.log(row[A_MU_MEASURED]) - math.log(mu)) / row[A_MU_LOG_SD]
+        lw += -0.5 * rm * rm - math.log(row[A_MU_LOG_SD]) - _LOG_SQRT_2PI
     return lw, d1, d2, vi, mu, de0
 
 

@@ -20,14 +20,13 @@ fitted friction distribution.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.stats import norm
 
 from lib.data import DISTANCE_STEP_M
 from lib.gap._kernels import LEGENDRE_W, sigma_eff
-from lib.gap.design import Design
 from lib.gap.fitting import fit
 from lib.gap.likelihood import loglik, node_terms
 from lib.units import G
@@ -71,17 +70,7 @@ def predictive_p_values(design, params, seed=0, draws=N_DRAWS):
         pick = rng.choice(w.size, size=draws, p=w)
         rec1 = _recorded(d1[0].ravel()[pick] + sd * rng.standard_normal(draws))
         rec2 = _recorded(d2[0].ravel()[pick] + sd * rng.standard_normal(draws))
-        many = Design(
-            *(
-                np.repeat(getattr(one, k), draws)
-                for k in ("case", "surface", "speed_lo", "speed_hi", "braking")
-            ),
-            np.repeat(one.m1, draws),
-            np.repeat(one.m2, draws),
-            rec1,
-            rec2,
-            np.repeat(one.reported_kmh, draws),
-        )
+        many = replace(one.take(np.zeros(draws, int)), d1=rec1, d2=rec2)
         simulated = loglik(params, many)
         observed = loglik(params, one)[0]
         out[i] = (1.0 + np.sum(simulated <= observed + 1e-12)) / (draws + 1.0)

@@ -30,6 +30,7 @@ from scipy.stats import chi2
 
 from lib.gap import effects, yardstick
 from lib.gap.crossval import cross_validate
+from lib.gap.detect import ALPHA
 from lib.gap.diagnosis import diagnose
 from lib.gap.fitting import fit_nested
 from lib.gap.posterior import expected_calibration_error
@@ -111,8 +112,12 @@ PIT_BINS = 10
 
 
 def run_one(args):
-    """Generate one table from its withheld truth, diagnose it blind, and ask the semi-oracle."""
-    spec, accidents, vehicles, n_boot, prior_none, oracle_threshold = args
+    """Generate one table from its withheld truth, diagnose it blind, and ask the semi-oracle.
+
+    ``args``: the run's spec, the tables, the null tables allowed, the prior of ``none``, the
+    semi-oracle's threshold (None: no semi-oracle) and whether to add the robust answer.
+    """
+    spec, accidents, vehicles, n_boot, prior_none, oracle_threshold, robust = args
     table, _ = table_from_truth(accidents, vehicles, spec.truth, n=spec.n, seed=spec.seed)
     diag = diagnose(
         table,
@@ -122,6 +127,8 @@ def run_one(args):
         full_ranking=False,
         prior_none=prior_none,
         power=False,
+        robust=robust,
+        check_cases=False,
     )
     post = diag.posterior
     true_spec = effects.MENU.get(spec.effect)
@@ -157,7 +164,19 @@ def run_one(args):
         "low": diag.magnitude["low"] if diag.magnitude else np.nan,
         "high": diag.magnitude["high"] if diag.magnitude else np.nan,
         **{f"truth_{k}": v for k, v in asdict(spec.truth).items() if k in BASE_RANGES},
+        "misspecify": spec.truth.misspecify,
+        "misfit_p": diag.misfit_p,
+        "misfit_rejected": bool(diag.misfit_p <= ALPHA),
+        "verdict": diag.verdict,
     }
+    if diag.robust is not None:
+        row.update(
+            {
+                "robust_diagnosed": diag.robust["effect"],
+                "robust_misfit_p": diag.robust["misfit"]["p_value"],
+                "robust_truth_in_set": (spec.effect in diag.robust["credible_set"]) if in_menu else np.nan,
+            }
+        )
     if true_spec is not None:
         # Scoring only (the diagnosis was blind): the true effect's posterior magnitude, whether or not
         # it was named, and its out-of-sample gap when fitted.
@@ -177,6 +196,8 @@ def run_one(args):
                 "floor_true_effect_m": true_cv.floor_m(),
             }
         )
+    if oracle_threshold is None:
+        return row
     oracle = yardstick.semi_oracle(table, vehicles, spec.truth, prior_none=prior_none)
     row["oracle_diagnosed"] = yardstick.oracle_decision(oracle, oracle_threshold)
     row["oracle_statistic"] = oracle.statistic
@@ -227,7 +248,7 @@ def run_campaign(
     specs = plan(n_runs, seed, n)
     prior_none = prior_none_of(specs)
     threshold, _ = yardstick.calibrate(accidents, vehicles, oracle_tables, seed=seed, n=n, n_jobs=n_jobs)
-    items = [(s, accidents, vehicles, n_boot, prior_none, threshold) for s in specs]
+    items = [(s, accidents, vehicles, n_boot, prior_none, threshold, False) for s in specs]
     rows = run_parallel(
         run_one, items, n_jobs=n_jobs, scheduler=scheduler, progress="campaign" if progress else None
     )

@@ -2,14 +2,29 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 
 import numpy as np
 
 from lib.data import SPEED_STEP_KMH, DataError, masses_kg, require_struck_at_rest
-from lib.gap._kernels import A_BRAKING, A_D1, A_D2, A_M1, A_M2, A_SURFACE, A_USE1, A_USE2, LEGENDRE_U, N_ROW
+from lib.gap._kernels import (
+    A_BRAKING,
+    A_D1,
+    A_D2,
+    A_M1,
+    A_M2,
+    A_MU_LOG_SD,
+    A_MU_MEASURED,
+    A_SURFACE,
+    A_USE1,
+    A_USE2,
+    LEGENDRE_U,
+    N_ROW,
+)
 from lib.units import kmh_to_mps
+
+_SCALARS = ("mu_log_sd",)
 
 MIN_ACCIDENTS = 6
 """The diagnosis refuses smaller tables: too few accidents to fit five shared parameters."""
@@ -35,6 +50,10 @@ class Design:
         Recorded post-impact distances of the striking and the struck car. [m]
     reported_kmh : array
         The reported speed. [km/h]
+    mu_measured : array, optional
+        A road friction measured at the scene (a test skid), NaN where not measured. [-]
+    mu_log_sd : float
+        The measurement's error: the sd of its log (about its relative error). [-]
     """
 
     case: np.ndarray
@@ -47,6 +66,8 @@ class Design:
     d1: np.ndarray
     d2: np.ndarray
     reported_kmh: np.ndarray
+    mu_measured: np.ndarray | None = field(default=None, compare=False)
+    mu_log_sd: float = 0.1
 
     @property
     def n(self):
@@ -54,7 +75,19 @@ class Design:
 
     def take(self, idx):
         """The accidents at positions ``idx`` (a sub-design)."""
-        return Design(**{f.name: np.asarray(getattr(self, f.name))[idx] for f in fields(self)})
+        arrays = {
+            f.name: None if getattr(self, f.name) is None else np.asarray(getattr(self, f.name))[idx]
+            for f in fields(self)
+            if f.name not in _SCALARS
+        }
+        return Design(**arrays, mu_log_sd=self.mu_log_sd)
+
+    def with_friction(self, mu_measured, mu_log_sd=0.1):
+        """This design with a road friction measured in each accident (NaN: not measured)."""
+        mu = np.broadcast_to(np.asarray(mu_measured, float), (self.n,)).copy()
+        if np.any(mu[np.isfinite(mu)] <= 0.0) or not mu_log_sd > 0.0:
+            raise ValueError("a measured friction and its error must be positive")
+        return replace(self, mu_measured=mu, mu_log_sd=float(mu_log_sd))
 
     @cached_property
     def speed_nodes(self):
@@ -87,6 +120,10 @@ class Design:
         rows[:, A_D2] = self.d2
         rows[:, A_USE1] = np.broadcast_to(np.asarray(use1, bool), (self.n,))
         rows[:, A_USE2] = np.broadcast_to(np.asarray(use2, bool), (self.n,))
+        measured = np.full(self.n, np.nan) if self.mu_measured is None else self.mu_measured
+        known = np.isfinite(measured)
+        rows[:, A_MU_MEASURED] = np.where(known, measured, 1.0)
+        rows[:, A_MU_LOG_SD] = np.where(known, self.mu_log_sd, 0.0)
         return rows
 
 

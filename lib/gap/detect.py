@@ -32,6 +32,10 @@ from lib.parallel import run_parallel
 from lib.ranges import BASE
 
 ALPHA = 0.05
+TEST_TOLERANCE = math.inf
+"""The detection's statistic integrates the magnitude on its nodes without refinement
+(:func:`lib.gap.evidence.effect_evidence`): about half the cost, within 0.2 nats of the refined
+value, and the same function on the data, the null and the power tables, so the test is exact."""
 """Family-wise false-alarm rate of the detection."""
 ABSORBED = 1e-6
 """An effect keeping less than this share of its information is absorbed by the shared parameters."""
@@ -302,12 +306,12 @@ def table_statistics(design, start, outliers=None):
     log_bf, robust_log_bf : dict, dict or None
     """
     base = fit(design, start=start)
-    post = model_posterior(design, base.params)
+    post = model_posterior(design, base.params, tolerance=TEST_TOLERANCE)
     stats = {"detection": post.statistic, "misfit": -base.loglik}
     robust_log_bf = None
     if outliers is not None:
         robust = fit(design, start=base.params, outliers=outliers)
-        robust_post = model_posterior(design, robust.params, outliers=outliers)
+        robust_post = model_posterior(design, robust.params, outliers=outliers, tolerance=TEST_TOLERANCE)
         stats.update({"robust_detection": robust_post.statistic, "robust_misfit": -robust.loglik})
         robust_log_bf = robust_post.log_bf
     return stats, post.log_bf, robust_log_bf

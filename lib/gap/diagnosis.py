@@ -32,6 +32,7 @@ from lib.gap.detect import (
     lrt,
     model_misfit,
     score_statistics,
+    table_statistics,
     verdict,
 )
 from lib.gap.fitting import fit, fit_nested
@@ -344,12 +345,12 @@ def diagnose(
     fits = fit_menu(design, base=base, scores=scores)
     stats = lrt(fits)
     post = model_posterior(design, base.params, prior_none=prior_none)
-    observed = {"detection": post.statistic, "misfit": -base.loglik}
     outliers = Outliers() if robust else None
+    # The tests' statistics on the data, as on every null table (detect.TEST_TOLERANCE).
+    observed = table_statistics(design, base.params, outliers)[0]
     if robust:
         robust_base = fit(design, start=base.params, outliers=outliers)
         robust_post = model_posterior(design, robust_base.params, prior_none=prior_none, outliers=outliers)
-        observed.update({"robust_detection": robust_post.statistic, "robust_misfit": -robust_base.loglik})
     bank = bootstrap_null(
         accidents,
         vehicles,
@@ -433,7 +434,7 @@ def diagnose(
         vehicle=vehicle,
         detected=detected,
         p_value=p_value,
-        statistic=post.statistic,
+        statistic=observed["detection"],
         null_statistics=bank.statistics,
         gap_before_m=cv["none"].gap_m(),
         gap_after_m=after.gap_m(),

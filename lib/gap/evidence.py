@@ -320,7 +320,15 @@ def _interval_integrals(xs, ys):
 
 
 def effect_evidence(
-    design, effect, start, fixed=None, n_nodes=N_NODES, baseline=None, outliers=None, fraction=None
+    design,
+    effect,
+    start,
+    fixed=None,
+    n_nodes=N_NODES,
+    baseline=None,
+    outliers=None,
+    fraction=None,
+    tolerance=REFINE_TOLERANCE,
 ):
     """The evidence of ``effect`` (or of the baseline, ``none``) on ``design``.
 
@@ -341,6 +349,9 @@ def effect_evidence(
     fraction : float, optional
         The effect acts in this share of the accidents (each independently), the
         baseline in the rest.
+    tolerance : float
+        Refinement stops once the interpolation's uncertainty is below this share of the
+        integral (``inf``: the nodes only, the tests' cheaper statistic).
 
     Returns
     -------
@@ -407,7 +418,7 @@ def effect_evidence(
         ys = np.array([known[x][0] for x in xs]) - log_z0
         cubic, linear = _interval_integrals(xs, ys)
         spread = np.abs(cubic - linear)
-        if spread.sum() <= REFINE_TOLERANCE * cubic.sum():
+        if spread.sum() <= tolerance * cubic.sum():
             break
         k = int(np.argmax(spread))
         near = xs[k] if known[xs[k]][0] >= known[xs[k + 1]][0] else xs[k + 1]  # from the better side
@@ -424,14 +435,18 @@ def effect_evidence(
     return Evidence(effect, log_z0 + log_bf, log_bf, grid, density, xs, values)
 
 
-def menu_evidence(design, start, menu, fixed=None, n_nodes=N_NODES, outliers=None):
+def menu_evidence(
+    design, start, menu, fixed=None, n_nodes=N_NODES, outliers=None, tolerance=REFINE_TOLERANCE
+):
     """The evidence of the baseline and of every effect of ``menu``: ``{id: Evidence}``."""
     space = Space.of(design, fixed, outliers)
     cache = np.full(design.n, np.nan)
     baseline = laplace_log_z(space, design, "none", 0.0, space.to_u(start), cache)
     out = {"none": effect_evidence(design, "none", start, fixed, baseline=baseline, outliers=outliers)}
     for eid in menu:
-        out[eid] = effect_evidence(design, eid, start, fixed, n_nodes, baseline=baseline, outliers=outliers)
+        out[eid] = effect_evidence(
+            design, eid, start, fixed, n_nodes, baseline=baseline, outliers=outliers, tolerance=tolerance
+        )
     return out
 
 

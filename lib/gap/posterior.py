@@ -125,7 +125,7 @@ class ModelPosterior:
         return e.quantile(tail), e.quantile(0.5), e.quantile(1.0 - tail)
 
 
-def model_posterior(design, start, menu=None, prior_none=None, fixed=None, outliers=None):
+def model_posterior(design, start, menu=None, prior_none=None, fixed=None, outliers=None, tolerance=None):
     """Evidence of every model and the posterior over them.
 
     Parameters
@@ -141,6 +141,9 @@ def model_posterior(design, start, menu=None, prior_none=None, fixed=None, outli
         Shared parameters held known (the yardstick).
     outliers : lib.gap.likelihood.Outliers, optional
         The robust likelihood (an outlier component per accident).
+    tolerance : float, optional
+        The magnitude quadrature's refinement tolerance (default
+        :data:`lib.gap.evidence.REFINE_TOLERANCE`).
 
     Returns
     -------
@@ -148,7 +151,8 @@ def model_posterior(design, start, menu=None, prior_none=None, fixed=None, outli
     """
     menu = list(effects.MENU) if menu is None else list(menu)
     prior = prior_shares(menu, prior_none)
-    ev = menu_evidence(design, start, menu, fixed, outliers=outliers)
+    extra = {} if tolerance is None else {"tolerance": tolerance}
+    ev = menu_evidence(design, start, menu, fixed, outliers=outliers, **extra)
     log_post = {k: math.log(prior[k]) + ev[k].log_bf for k in prior}
     top = max(log_post.values())
     weights = {k: math.exp(v - top) for k, v in log_post.items()}

@@ -32,7 +32,7 @@ from scipy.stats import ncx2
 
 from lib.gap import effects
 from lib.gap.design import design_from_table
-from lib.gap.detect import lrt
+from lib.gap.detect import TEST_TOLERANCE, lrt
 from lib.gap.fitting import fit, fit_nested
 from lib.gap.posterior import model_posterior, posterior_from_log_bf
 from lib.gap.rates import logistic_points, wilson
@@ -55,7 +55,7 @@ def _effect_table(args):
     table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
     d = design_from_table(table, vehicles)
     base = fit(d, start=base_params)
-    post = model_posterior(d, base.params)
+    post = model_posterior(d, base.params, tolerance=TEST_TOLERANCE)  # the test's own statistic
     lr = lrt({"none": base, effect: fit_nested(d, base, effect)})[effect]
     return post.statistic, post.log_bf, lr
 

@@ -82,3 +82,15 @@ def paired_ratio(ours, reference, n_boot=2000, seed=0, level=0.95):
     tail = 0.5 * (1 - level)
     low, high = np.nanquantile(ratios, [tail, 1 - tail])
     return {**out, "ratio": float(ours.mean() / reference.mean()), "low": float(low), "high": float(high)}
+
+
+def mean_interval(values, level=0.95, n_boot=2000, seed=0):
+    """Mean of ``values`` with a bootstrap percentile interval: ``(mean, low, high)``."""
+    values = np.asarray(values, float)
+    if values.size == 0:
+        return (float("nan"),) * 3
+    rng = np.random.default_rng(seed)
+    means = values[rng.integers(0, values.size, (n_boot, values.size))].mean(axis=1)
+    tail = 0.5 * (1 - level)
+    low, high = np.quantile(means, [tail, 1 - tail])
+    return float(values.mean()), float(low), float(high)
