@@ -7,7 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
-from lib.data import SPEED_STEP_KMH, DataError, masses_kg, require_struck_at_rest
+from lib.data import DataError, masses_kg, require_struck_at_rest, speed_steps_kmh
 from lib.gap._kernels import (
     A_BRAKING,
     A_D1,
@@ -41,7 +41,8 @@ class Design:
     surface : array of int
         0 icy, 1 snowy.
     speed_lo, speed_hi : array
-        The reported speed's rounding step, ``reported -/+ half a step``. [m/s]
+        The reported speed's rounding step, ``reported -/+ half a step`` (the row's
+        ``speed_step_kmh``, 10 km/h where absent; equal for a measured speed, step 0). [m/s]
     braking : array
         Braking distance of the striking car. [m]
     m1, m2 : array
@@ -152,11 +153,13 @@ def design_from_table(accidents, vehicles):
         raise DataError(f"{source}: {len(accidents)} accidents; the diagnosis needs at least {MIN_ACCIDENTS}")
     m1, m2 = masses_kg(accidents, vehicles)
     speed = accidents["striking_speed_kmh"].to_numpy(float)
+    half = 0.5 * speed_steps_kmh(accidents)
+    lo = np.minimum(np.maximum(speed - half, 1.0), speed)  # a measured speed (step 0): lo == hi
     return Design(
         case=accidents["case"].to_numpy(),
         surface=(accidents["surface"].to_numpy() == "snowy").astype(int),
-        speed_lo=kmh_to_mps(np.maximum(speed - 0.5 * SPEED_STEP_KMH, 1.0)),
-        speed_hi=kmh_to_mps(speed + 0.5 * SPEED_STEP_KMH),
+        speed_lo=kmh_to_mps(lo),
+        speed_hi=kmh_to_mps(speed + half),
         braking=accidents["braking_distance_m"].to_numpy(float),
         m1=m1,
         m2=m2,

@@ -15,11 +15,11 @@ import numpy as np
 import pandas as pd
 from scipy.special import logsumexp
 
-from lib.data import DISTANCE_STEP_M, SPEED_STEP_KMH
+from lib.data import DISTANCE_STEP_M
 from lib.gap import _kernels as K
 from lib.gap import effects
 from lib.ranges import BASE
-from lib.units import kmh_to_mps
+from lib.units import kmh_to_mps, mps_to_kmh
 
 
 @dataclass(frozen=True)
@@ -283,7 +283,8 @@ def predict(p, design):
     speeds_kmh, post = speed_posterior(p, design)
     mean_kmh = np.sum(post * speeds_kmh[None, :], axis=1)
     var_kmh2 = np.sum(post * (speeds_kmh[None, :] - mean_kmh[:, None]) ** 2, axis=1)
-    sd_kmh = np.sqrt(var_kmh2 + SPEED_STEP_KMH**2 / 12.0)
+    step_kmh = mps_to_kmh(design.speed_hi - design.speed_lo)  # each accident's reporting step (0: measured)
+    sd_kmh = np.sqrt(var_kmh2 + step_kmh**2 / 12.0)
     out["speed_pred_kmh"] = mean_kmh
     out["speed_sd_kmh"] = sd_kmh
     out["speed_err_kmh"] = design.reported_kmh - mean_kmh

@@ -7,6 +7,9 @@ report saves them (:func:`lib.report.save_figure`).
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.patches import Polygon
+
+from lib.case.trajectory import MOMENTS, outline
 
 TM_STYLE = {"color": "tab:blue", "label": "TM (Traditional Method)"}
 TARM_STYLE = {"color": "tab:red", "label": "TARM (reconstruction)"}
@@ -302,63 +305,6 @@ def prevented_curve(ax, increases, share, label=None):
     return ax
 
 
-def rest_errors(ax, breakdown, after=None, label_after="with the named effect"):
-    """Out-of-sample rest-position error per accident (both cars), before and after an effect.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    breakdown : pandas.DataFrame
-        From :func:`lib.gap.breakdown` (``case, rest_error_m``). [m]
-    after : array, optional
-        The same error with an effect added, per case. [m]
-    label_after : str
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    cases = breakdown["case"].to_numpy()
-    x = np.arange(len(cases))
-    w = 0.4 if after is not None else 0.6
-    ax.bar(
-        x - (w / 2 if after is not None else 0),
-        breakdown["rest_error_m"],
-        w,
-        color="0.45",
-        label="baseline (leave one out)",
-    )
-    if after is not None:
-        ax.bar(x + w / 2, after, w, color="tab:orange", label=label_after)
-    ax.set_ylabel("rest-position error [m]")
-    ax.set_yscale("symlog", linthresh=0.5)
-    ax.legend(fontsize=8)
-    return case_axis(ax, cases)
-
-
-def null_distribution(ax, null_statistics, statistic):
-    """The detection test: the statistic on the data against null tables from the fitted baseline.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    null_statistics : array
-        The statistic on each null table. [-]
-    statistic : float
-        The statistic on the data. [-]
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    ax.hist(null_statistics, bins=15, color="0.6", label=f"{len(null_statistics)} null tables")
-    ax.axvline(statistic, color="tab:red", lw=2, label=f"data: {statistic:.1f}")
-    ax.set_xlabel("max likelihood-ratio statistic over the menu")
-    ax.set_ylabel("count")
-    ax.legend(fontsize=8)
-    return ax
-
-
 def matrix(ax, frame, title=None, fmt="{:.2f}", cmap="RdBu_r", vmin=-1, vmax=1):
     """A labelled heat map of a square or rectangular table.
 
@@ -394,293 +340,114 @@ def matrix(ax, frame, title=None, fmt="{:.2f}", cmap="RdBu_r", vmin=-1, vmax=1):
     return ax
 
 
-def detection_curve(ax, magnitudes, detected, right, name, m50=None, m90=None):
-    """Detection and right-effect rate against the withheld magnitude (points and binned rates).
+CAR_COLOURS = {"striking": "tab:red", "struck": "tab:green"}
+MOMENT_ALPHA = {"braking onset": 0.25, "impact": 0.55, "rest": 1.0}
+
+
+def trajectory(ax, traj, title=None):
+    """Top view of both cars (outlines to scale) at braking onset, impact and rest, with their paths.
 
     Parameters
     ----------
     ax : matplotlib.axes.Axes
-    magnitudes : array
-        Withheld magnitude of each run, in the effect's unit.
-    detected, right : array of bool
-        Per run: any effect named; the right one named.
-    name : str
-        Title (the effect).
-    m50, m90 : float, optional
-        Magnitudes detected 50 % and 90 % of the time, marked.
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    magnitudes = np.asarray(magnitudes, dtype=float)
-    rng = np.random.default_rng(0)
-    jitter = 0.03 * rng.standard_normal(magnitudes.size)
-    ax.plot(
-        magnitudes,
-        np.asarray(detected, float) + jitter,
-        "o",
-        ms=3,
-        alpha=0.5,
-        color="tab:blue",
-        label="detected (any effect)",
-    )
-    ax.plot(
-        magnitudes,
-        np.asarray(right, float) - 0.06 + jitter,
-        "s",
-        ms=3,
-        alpha=0.5,
-        color="tab:green",
-        label="right effect named",
-    )
-    if magnitudes.size:
-        edges = np.linspace(magnitudes.min(), magnitudes.max() + 1e-12, 5)
-        mids, rates = [], []
-        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-            sel = (magnitudes >= lo) & (magnitudes < hi)
-            if sel.any():
-                mids.append(0.5 * (lo + hi))
-                rates.append(np.mean(np.asarray(right)[sel]))
-        ax.plot(mids, rates, "-", color="tab:green", lw=2)
-    for value, style in ((m50, ":"), (m90, "--")):
-        if value is not None and np.isfinite(value):
-            ax.axvline(value, color="k", ls=style, lw=1)
-    ax.set_title(name, fontsize=9)
-    ax.set_ylim(-0.2, 1.15)
-    ax.set_xlabel("withheld magnitude")
-    ax.grid(alpha=0.3)
-    return ax
-
-
-def recovered_magnitudes(ax, named_right, effect_ids):
-    """Recovered against withheld magnitude (runs that named the right effect), with 90 % intervals.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    named_right : pandas.DataFrame
-        Campaign runs that named the right effect (``true_effect, true_magnitude,
-        magnitude, low, high``).
-    effect_ids : list of str
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    markers = "osd^v<>"
-    for k, eid in enumerate(effect_ids):
-        part = named_right[named_right["true_effect"] == eid]
-        if part.empty:
-            continue
-        span = max(part["true_magnitude"].max(), 1e-9)
-        ax.errorbar(
-            part["true_magnitude"] / span,
-            part["magnitude"] / span,
-            yerr=[(part["magnitude"] - part["low"]) / span, (part["high"] - part["magnitude"]) / span],
-            fmt=markers[k % len(markers)],
-            capsize=2,
-            ms=4,
-            label=eid,
-        )
-    ax.plot([0, 1.05], [0, 1.05], "k:", lw=1)
-    ax.set_xlabel("withheld magnitude (scaled to the largest run)")
-    ax.set_ylabel("recovered magnitude (same scale)")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    return ax
-
-
-def gap_ratios(ax, effect_ratio, null_ratio):
-    """Out-of-sample gap over its noise floor: the right effect added, against null tables.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    effect_ratio, null_ratio : array
-        Out-of-sample gap over its noise floor, per run. [-]
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    bins = np.linspace(0.6, 2.0, 29)
-    ax.hist(np.clip(null_ratio, bins[0], bins[-1]), bins=bins, alpha=0.6, label="null tables, baseline")
-    ax.hist(
-        np.clip(effect_ratio, bins[0], bins[-1]),
-        bins=bins,
-        alpha=0.6,
-        label="effect tables, true effect added",
-    )
-    ax.axvline(1.0, color="k", lw=1)
-    ax.set_xlabel("gap / noise floor")
-    ax.set_ylabel("runs")
-    ax.legend(fontsize=8)
-    return ax
-
-
-def posterior_bars(ax, probabilities, prior=None, credible=(), title=None):
-    """Posterior probability of each model (bars), its prior (ticks), the credible set marked.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    probabilities : dict
-        ``{model: probability}`` (``none`` and the menu, or phases). [-]
-    prior : dict, optional
-        ``{model: prior probability}``, drawn as horizontal ticks. [-]
-    credible : iterable of str
-        Models in the credible set (drawn solid; the others pale).
+    traj : lib.case.Trajectory
+        From :func:`lib.case.trajectory`.
     title : str, optional
 
     Returns
     -------
     matplotlib.axes.Axes
     """
-    names = list(probabilities)
-    x = np.arange(len(names))
-    credible = set(credible)
-    colours = ["tab:blue" if k in credible else "0.75" for k in names]
-    ax.bar(x, [probabilities[k] for k in names], 0.7, color=colours)
-    if prior is not None:
-        ax.hlines(
-            [prior.get(k, np.nan) for k in names], x - 0.35, x + 0.35, colors="k", lw=1.5, label="prior"
+    cars = {"striking": traj.striking, "struck": traj.struck}
+    for car, colour in CAR_COLOURS.items():
+        path = traj.paths[car]
+        ax.plot(path[:, 0], path[:, 1], "-", color=colour, lw=1.2, label=f"{car} car: path of its CG")
+        for moment in MOMENTS:
+            pose = traj.poses.get((car, moment))
+            if pose is None:
+                continue
+            corners = outline(cars[car], pose)
+            ax.add_patch(
+                Polygon(
+                    corners,
+                    closed=True,
+                    facecolor=colour,
+                    edgecolor=colour,
+                    alpha=MOMENT_ALPHA[moment] * 0.45,
+                    lw=1.5,
+                )
+            )
+            ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor=colour, lw=1.0))
+            if car == "striking" or moment == "rest":
+                ax.annotate(
+                    moment,
+                    (pose[0], pose[1] + 0.5 * cars[car].width_m),
+                    textcoords="offset points",
+                    xytext=(0, 4 if car == "striking" else 14),
+                    ha="center",
+                    fontsize=7,
+                    color=colour,
+                )
+        ax.plot(
+            [traj.observed_rest_x[car]],
+            [0.0],
+            "x",
+            color=colour,
+            ms=8,
+            mew=2,
+            label=f"{car} car at rest (observed)",
         )
-        ax.legend(fontsize=8, loc="upper right")
-    for xi, k in zip(x, names, strict=True):
-        ax.annotate(
-            f"{probabilities[k]:.2f}",
-            (xi, probabilities[k]),
-            xytext=(0, 2),
-            textcoords="offset points",
-            ha="center",
-            fontsize=7,
-        )
-    ax.set_xticks(x)
-    ax.set_xticklabels(names, rotation=25, ha="right", fontsize=8)
-    ax.set_ylim(0, 1.08)
-    ax.set_ylabel("posterior probability [-]")
-    ax.grid(axis="y", alpha=0.3)
-    if title:
-        ax.set_title(title, fontsize=9)
-    return ax
-
-
-def reliability(ax, table, title=None):
-    """Reliability diagram: observed frequency against stated probability, per bin, with its count.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    table : pandas.DataFrame
-        From :func:`lib.gap.posterior.expected_calibration_error` (``low, high, count,
-        confidence, frequency``).
-    title : str, optional
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    ax.plot([0, 1], [0, 1], "k:", lw=1, label="perfect calibration")
-    ax.plot(table["confidence"], table["frequency"], "o-", color="tab:blue", label="posterior")
-    for _, row in table.iterrows():
-        ax.annotate(
-            str(int(row["count"])),
-            (row["confidence"], row["frequency"]),
-            xytext=(3, -9),
-            textcoords="offset points",
-            fontsize=7,
-        )
-    ax.set_xlim(0, 1)
-    ax.set_ylim(0, 1)
-    ax.set_xlabel("stated posterior probability [-]")
-    ax.set_ylabel("observed frequency of the truth [-]")
+    ax.axvline(0.0, color="k", ls=":", lw=1, label="impact point")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("along the road [m] (0: striking car's CG at the impact)")
+    ax.set_ylabel("across [m]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
-    if title:
+    ax.legend(fontsize=7, loc="upper left", ncol=3)
+    if title is not None:
+        ax.set_title(title + (f"\n{traj.note}" if traj.note else ""), fontsize=9)
+    return ax
+
+
+def tornado(ax, bars, centre, shares=None, xlabel="impact speed [km/h]", title=None):
+    """A tornado chart: per input, the output's mean in the input's lowest and highest tenth.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    bars : dict
+        ``{input: (mean in its lowest tenth, mean in its highest tenth)}`` (``CaseResult.tornado``).
+    centre : float
+        The output's median (the bars' base line).
+    shares : dict, optional
+        ``{input: first-order share of the variance}``, printed beside each bar.
+    xlabel, title : str
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    order = sorted(bars, key=lambda k: abs(bars[k][1] - bars[k][0]))
+    for i, name in enumerate(order):
+        low, high = bars[name]
+        for end, colour, tenth in ((low, "tab:blue", "lowest"), (high, "tab:orange", "highest")):
+            label = f"input in its {tenth} tenth" if i == 0 else None
+            ax.barh(i, end - centre, left=centre, color=colour, alpha=0.8, label=label)
+        if shares is not None and name in shares:
+            ax.annotate(
+                f"{100 * max(shares[name], 0.0):.1f} % of the variance",
+                (max(low, high), i),
+                textcoords="offset points",
+                xytext=(4, -3),
+                fontsize=7,
+            )
+    ax.set_yticks(range(len(order)))
+    ax.set_yticklabels(order, fontsize=8)
+    ax.axvline(centre, color="k", lw=1)
+    ax.set_xlabel(xlabel)
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    if title is not None:
         ax.set_title(title, fontsize=9)
-    return ax
-
-
-def rank_histogram(ax, counts, name):
-    """Simulation-based calibration: how often the truth fell in each tenth of its posterior.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    counts : array
-        Runs per bin of the truth's posterior rank (PIT). [-]
-    name : str
-        Title (the effect).
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    counts = np.asarray(counts, float)
-    bins = counts.size
-    ax.bar((np.arange(bins) + 0.5) / bins, counts, 1.0 / bins * 0.9, color="tab:purple", alpha=0.7)
-    ax.axhline(counts.sum() / bins, color="k", lw=1, ls=":", label="uniform")
-    ax.set_xlim(0, 1)
-    ax.set_xlabel("rank of the truth in its posterior [-]")
-    ax.set_title(name, fontsize=9)
-    return ax
-
-
-def power_bars(ax, power):
-    """The design's power: the share of tables naming each effect at the top of its range.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    power : dict
-        ``{effect: {"at_top", "at_top_interval", ...}}`` from :func:`lib.gap.design_power`. [-]
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    names = list(power)
-    x = np.arange(len(names))
-    at = np.array([power[k]["at_top"] for k in names])
-    lo = np.array([power[k]["at_top_interval"][0] for k in names])
-    hi = np.array([power[k]["at_top_interval"][1] for k in names])
-    ax.bar(x, at, 0.6, color="tab:green", alpha=0.7)
-    ax.errorbar(x, at, yerr=[at - lo, hi - at], fmt="none", color="k", capsize=3)
-    ax.axhline(0.9, color="k", ls="--", lw=1, label="90 %")
-    ax.set_xticks(x)
-    ax.set_xticklabels(names, rotation=25, ha="right", fontsize=8)
-    ax.set_ylim(0, 1.05)
-    ax.set_ylabel("named at the top of its range [-]")
-    ax.legend(fontsize=8)
-    ax.grid(axis="y", alpha=0.3)
-    return ax
-
-
-def oracle_ratios(ax, per_effect):
-    """The diagnosis' right-effect rate over the semi-oracle's, per effect, with paired intervals.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    per_effect : pandas.DataFrame
-        From :func:`lib.gap.campaign.summarize` (``effect, ratio_to_oracle, ratio_low, ratio_high``).
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    x = np.arange(len(per_effect))
-    r = per_effect["ratio_to_oracle"].to_numpy(float)
-    lo = per_effect["ratio_low"].to_numpy(float)
-    hi = per_effect["ratio_high"].to_numpy(float)
-    ok = np.isfinite(r)
-    ax.errorbar(x[ok], r[ok], yerr=[r[ok] - lo[ok], hi[ok] - r[ok]], fmt="o", color="tab:red", capsize=3)
-    ax.axhline(1.0, color="k", lw=1)
-    ax.axhline(0.9, color="k", ls="--", lw=1, label="target 0.9")
-    ax.set_xticks(x)
-    ax.set_xticklabels(per_effect["effect"], rotation=25, ha="right", fontsize=8)
-    ax.set_ylabel("right-effect rate / semi-oracle's [-]")
-    ax.legend(fontsize=8)
-    ax.grid(axis="y", alpha=0.3)
+    lo, hi = ax.get_xlim()
+    ax.set_xlim(lo, hi + 0.35 * (hi - lo))  # room for the shares
     return ax
