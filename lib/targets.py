@@ -25,7 +25,7 @@ class Target:
     """
 
     key: str
-    scope: str  # "campaign", "bench" or "case"
+    scope: str  # "campaign", "misspecified", "bench" or "case"
     op: str
     bound: float | tuple
     issue: str
@@ -72,6 +72,9 @@ TARGETS = {
         Target("ratio_to_oracle_restitution_speed", "campaign", ">=", 0.90, "11"),
         Target("gap_after_true_over_floor", "campaign", "about", 1.0, "4"),
         Target("null_gap_over_floor", "campaign", "about", 1.0, "4"),
+        # Under wrong nuisance models (issue 12): per misspecification, false alarms of the point
+        # answer at most 10 %, or the misfit alarm fires in every run that was a false alarm.
+        Target("misspecified_false_alarms", "misspecified", "<=", 0.10, "12"),
         # The benchmark (issue 6; the diagnosis' and the campaign's times as issue 11 set them).
         Target("sim_speedup_vs_solve_ivp", "bench", ">=", 50.0, "6", fmt="g"),
         Target("sim_agreement_m", "bench", "<=", 0.001, "6", fmt="g", unit="m"),
@@ -79,7 +82,8 @@ TARGETS = {
         Target("batch_sims_per_s", "bench", ">=", 1e5, "6", fmt="g"),
         Target("diagnose_18_s", "bench", "<=", 15.0, "11", fmt="g", unit="s"),
         Target("campaign_200_s", "bench", "<=", 600.0, "11", fmt="g", unit="s"),
-        Target("report_s", "bench", "<=", 720.0, "11", fmt="g", unit="s"),
+        # The report: 12 minutes as issue 11 set it, 25 once issue 12 added 120 runs under wrong models.
+        Target("report_s", "bench", "<=", 1500.0, "11, 12", fmt="g", unit="s"),
         Target("explorer_redraw_ms", "bench", "<=", 50.0, "6", fmt="g", unit="ms"),
         Target("peak_memory_mb", "bench", "<=", 2048.0, "6", fmt="g", unit="MB"),
         # The stress test of random accidents (issue 10): none stalls, none needs many steps, and
@@ -100,8 +104,13 @@ CAMPAIGN_RUNS = 200
 """Blind runs of the full campaign (notebook 08's report run, the benchmark)."""
 CAMPAIGN_LARGE_RUNS = 24
 """Runs of the campaign at a larger design (notebook 08's report run)."""
+MISSPECIFIED_NULL_RUNS = 12
+MISSPECIFIED_MENU_RUNS = 8
+"""Null and menu-effect runs per wrong nuisance model (notebook 08's report run)."""
+ORACLE_TABLES = 100
+"""Null tables the semi-oracle's threshold is set on (notebook 08's report run)."""
 
 
 def of_scope(scope):
-    """The targets of one scope (``campaign``, ``bench`` or ``case``), by key."""
+    """The targets of one scope (``campaign``, ``misspecified``, ``bench`` or ``case``), by key."""
     return {k: t for k, t in TARGETS.items() if t.scope == scope}

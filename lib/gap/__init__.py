@@ -42,6 +42,17 @@ named effect is the most probable one. The power of the design says what the
 table could have seen, and the gap is remeasured with the model chosen inside
 each fold, so that the share removed carries no selection bias.
 
+Under a wrong model: the baseline's misfit is tested apart from naming an
+effect (a parametric bootstrap of its maximised likelihood), and the verdict
+says which of four holds (fits, misfit explained by an effect, misfit no menu
+effect explains, not enough data to tell). Each accident gets a left-out
+predictive check and, where anomalous, the smallest change that would
+reconcile it; an outlier component (its own prior share) gives the verdict
+that no single accident decides. Effects that may act in some accidents only
+have a mixture version; the restitution the accidents imply is compared with
+published crash tests; and simulation says which extra measurement would
+most raise the posterior of the right answer.
+
 Modules, in the order the method runs:
 
 ``effects``     the candidate unmodelled effects and what each does to the full simulation
@@ -55,14 +66,19 @@ Modules, in the order the method runs:
 ``detect``      the detection's statistic and its bootstrap calibration; the point answer
 ``crossval``    the gap out of sample (leave one out; nested: the model chosen inside each fold)
 ``power``       what the design could have seen: power per effect, accidents needed
+``anomalies``   per-accident predictive checks and what reconciles an anomalous accident
+``partial``     effects acting in a share of the accidents (mixtures), per-accident probabilities
 ``diagnosis``   the whole answer and its report (:func:`diagnose`, :class:`Diagnosis`)
+``external``    the implied restitution beside published crash tests (``data/restitution_tests.csv``)
+``settle``      which extra measurement would settle the answer (simulated from the candidates)
 ``synth``       synthetic tables with a withheld effect (the full simulation as truth)
 ``rates``       rates and their intervals (Wilson, detection curves, paired ratios)
 ``yardstick``   the semi-oracle that knows the friction spread and the distance noise
 ``campaign``    the diagnosis run blind on many synthetic tables, scored against the truth
+``misspecified`` the campaign under wrong nuisance models (friction patches, heavy-tailed errors, ...)
 """
 
-from lib.gap import campaign, effects, synth, yardstick
+from lib.gap import anomalies, campaign, effects, external, misspecified, partial, settle, synth, yardstick
 from lib.gap.crossval import CrossValidation, cross_validate, cross_validate_menu, folds, share_removed
 from lib.gap.design import Design, design_from_table
 from lib.gap.detect import (
@@ -102,6 +118,7 @@ __all__ = [
     "ModelPosterior",
     "NullBank",
     "Params",
+    "anomalies",
     "bootstrap_null",
     "bounds",
     "breakdown",
@@ -115,6 +132,7 @@ __all__ = [
     "diagnose",
     "effects",
     "efficient_scores",
+    "external",
     "fit",
     "fit_menu",
     "fit_nested",
@@ -127,13 +145,16 @@ __all__ = [
     "lrt",
     "lrt_shares",
     "menu_evidence",
+    "misspecified",
     "model_posterior",
     "null_magnitude",
     "parameter_edges",
+    "partial",
     "predict",
     "prior_shares",
     "profile_interval",
     "score_statistics",
+    "settle",
     "share_removed",
     "signatures",
     "speed_posterior",

@@ -81,6 +81,10 @@ N_GRID = 40  # grid points in the search for the integrand's mode
 T_MIN, T_MAX = math.log(1e-3), math.log(300.0)  # z from 1 mm to 300 m
 LEGENDRE_U, LEGENDRE_W = roots_legendre(N_SPEED)
 LEGENDRE_W = LEGENDRE_W / 2.0  # weights of a mean over the step
+# A measured friction makes p(distances | speed) sharp across the step: more speed nodes then.
+N_SPEED_MEASURED = 16
+LEGENDRE_U_MEASURED, LEGENDRE_W_MEASURED = roots_legendre(N_SPEED_MEASURED)
+LEGENDRE_W_MEASURED = LEGENDRE_W_MEASURED / 2.0
 HERMITE_X, _HERMITE_W = roots_hermite(N_SLIDE)
 HERMITE_WXE = _HERMITE_W * np.exp(HERMITE_X**2)  # for an integrand that is not divided by exp(-x^2)
 
@@ -162,6 +166,12 @@ def point(code, th, row, speed, z):
         return math.nan, math.nan, math.nan, math.nan, math.nan
     d1, d2, _, _ = _split(code, th, row, mu, vi, a2)
     return mu, jac, d1, d2, vi
+
+
+@numba.njit(cache=True)
+def speed_weights(nq):
+    """Gauss-Legendre weights of a mean over the speed step for ``nq`` nodes (N_SPEED or N_SPEED_MEASURED)."""
+    return LEGENDRE_W if nq == N_SPEED else LEGENDRE_W_MEASURED
 
 
 @numba.njit(cache=True)
@@ -332,19 +342,23 @@ def accident_nodes(code, th, row, speeds, t_start, work, pcoll):
         vmid += speeds[k] / nq
     tc, st = _mode(code, th, row, vmid, t_start)
     log_median = math.log(median_of(th, row))
+    # A measured friction pins z at each speed: the integrand is a narrow ridge across the speed
+    # step, and each speed node gets its own mode and scale (else one centre serves them all).
+    ridge = row[A_MU_LOG_SD] > 0.0
     for k in range(nq):
         v = speeds[k]
+        tk, sk = _mode(code, th, row, v, tc) if ridge else (tc, st)
         mu_c = point(code, th, row, v, 0.0)[0]
         pcoll[k] = collision_probability(mu_c, log_median, th[P_TAU])
         for j in range(HERMITE_X.size):
-            t = tc + _SQRT2 * st * HERMITE_X[j]
+            t = tk + _SQRT2 * sk * HERMITE_X[j]
             lw, d1, d2, vi, mu, de0 = log_integrand(code, th, row, v, t)
             work[W_LI, k, j] = lw
             work[W_MU, k, j] = mu
             work[W_DE0, k, j] = de0
             work[W_Z, k, j] = math.exp(t)
             work[W_LOGW, k, j] = (
-                lw + math.log(_SQRT2 * st * HERMITE_WXE[j]) if math.isfinite(lw) else -math.inf
+                lw + math.log(_SQRT2 * sk * HERMITE_WXE[j]) if math.isfinite(lw) else -math.inf
             )
             work[W_D1, k, j] = d1
             work[W_D2, k, j] = d2
@@ -376,6 +390,7 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
     """
     nq = speeds.shape[1]
     ng = HERMITE_X.size
+    weights = speed_weights(nq)
     work = np.empty((N_WORK, nq, ng))
     pcoll = np.empty(nq)
     tau = th[P_TAU]
@@ -414,24 +429,24 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
             # The collision probability and its derivatives.
             mu_c = point(code, th, row, v, 0.0)[0]
             if mu_c > 0.0:
-                norm += LEGENDRE_W[k] * pcoll[k]
+                norm += weights[k] * pcoll[k]
             if mu_c > 0.0 and with_grad:
                 a = (math.log(mu_c) - log_median) / tau
                 phi = math.exp(-0.5 * a * a - _LOG_SQRT_2PI)
-                n_med += LEGENDRE_W[k] * (-phi / (tau * median))
-                n_tau += LEGENDRE_W[k] * (-phi * a / tau)
+                n_med += weights[k] * (-phi / (tau * median))
+                n_tau += weights[k] * (-phi * a / tau)
                 if magnitude_grad:
                     mu_ch = point(code, th_h, row, v, 0.0)[0]
                     if mu_ch > 0.0:
                         p_h = collision_probability(mu_ch, log_median, tau)
-                        n_mag += LEGENDRE_W[k] * (p_h - pcoll[k]) / h_magnitude
+                        n_mag += weights[k] * (p_h - pcoll[k]) / h_magnitude
             if not math.isfinite(top):
                 continue
             for j in range(ng):
                 lw = logw[k, j]
                 if not math.isfinite(lw):
                     continue
-                w = LEGENDRE_W[k] * math.exp(lw - top)
+                w = weights[k] * math.exp(lw - top)
                 total += w
                 if not with_grad:
                     continue
@@ -443,7 +458,7 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
                 g_sig += w * dse * (_obs_logp_dse(d1obs, d1, se) + _obs_logp_dse(d2obs, d2, se))
                 g_e0 += w * work[W_DE0, k, j]
                 if magnitude_grad:
-                    lw_h = log_integrand(code, th_h, row, v, tc + _SQRT2 * st * HERMITE_X[j])[0]
+                    lw_h = log_integrand(code, th_h, row, v, math.log(work[W_Z, k, j]))[0]
                     if math.isfinite(lw_h):
                         g_mag += w * (lw_h - work[W_LI, k, j]) / h_magnitude
         grad = out[i, G_GRAD:]

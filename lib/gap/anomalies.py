@@ -26,7 +26,7 @@ import numpy as np
 from scipy.stats import norm
 
 from lib.data import DISTANCE_STEP_M
-from lib.gap._kernels import LEGENDRE_W, sigma_eff
+from lib.gap._kernels import sigma_eff, speed_weights
 from lib.gap.fitting import fit
 from lib.gap.likelihood import loglik, node_terms
 from lib.units import G
@@ -64,7 +64,7 @@ def predictive_p_values(design, params, seed=0, draws=N_DRAWS):
     for i in range(design.n):
         one = design.take([i])
         logw, d1, d2 = node_terms(params, one, use1=False, use2=False)
-        w = np.exp(logw[0] + np.log(LEGENDRE_W)[:, None])
+        w = np.exp(logw[0] + np.log(speed_weights(logw.shape[1]))[:, None])
         w = np.nan_to_num(w).ravel()
         w /= w.sum()
         pick = rng.choice(w.size, size=draws, p=w)
@@ -145,8 +145,11 @@ def reconcile(case, d1, d2, m1, m2, params, median, sigma):
     if np.isfinite(e_low):
         shown = f"{e_low:.2f} or more" if not np.isfinite(e_high) else f"{e_low:.2f}-{e_high:.2f}"
         where = "within" if e_low <= E_PHYSICAL[1] and e_high >= E_PHYSICAL[0] else "outside"
+        dead = ""
+        if d1 <= 0 and d2 > 0:  # recorded at 0 m: moved less than half a step; stopped dead needs m1 / m2
+            dead = f"; {restitution_for_ratio(0.0, m1, m2):.2f} if it stopped exactly at the impact point"
         lines.append(
-            f"its own restitution {shown} (the fitted one is {e0:.2f}; {where} the physical bounds 0-1)"
+            f"its own restitution {shown} (the fitted one is {e0:.2f}; {where} the physical bounds 0-1{dead})"
         )
     r0 = split_ratio(e0, m1, m2)
     if d2 > 0:
@@ -203,11 +206,17 @@ def anomalies(design, base, seed=0, draws=N_DRAWS, level=ANOMALY_P):
             if np.isfinite(mu_needed):
                 lines += (
                     f"a friction of {mu_needed:.3f} for both cars (at the fitted restitution), the "
-                    f"{100 * friction_percentile(mu_needed, median, p.tau):.1f}th percentile of the fitted "
+                    f"{_percent(friction_percentile(mu_needed, median, p.tau))} percentile of the fitted "
                     "distribution of its surface",
                 )
         out.append(Anomaly(int(case), float(p_values[i]), flagged, e_range, within, lines))
     return out
+
+
+def _percent(share):
+    """A percentile as text, two significant figures below 1 % (``0.0017`` -> ``0.17th``)."""
+    value = 100 * share
+    return f"{value:.2g}th" if value < 1 else f"{value:.1f}th"
 
 
 def _friction_needed(design, i, e0):

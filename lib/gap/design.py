@@ -20,6 +20,7 @@ from lib.gap._kernels import (
     A_USE1,
     A_USE2,
     LEGENDRE_U,
+    LEGENDRE_U_MEASURED,
     N_ROW,
 )
 from lib.units import kmh_to_mps
@@ -92,10 +93,15 @@ class Design:
 
     @cached_property
     def speed_nodes(self):
-        """Speeds at the Gauss-Legendre nodes of each rounding step, (n, Q), kept. [m/s]"""
+        """Speeds at the Gauss-Legendre nodes of each rounding step, (n, Q), kept. [m/s]
+
+        Q is 4, or 16 once a friction is measured (the likelihood is then sharp across the step).
+        """
         mid = 0.5 * (self.speed_lo + self.speed_hi)
         half = 0.5 * (self.speed_hi - self.speed_lo)
-        nodes = mid[:, None] + half[:, None] * LEGENDRE_U[None, :]
+        measured = self.mu_measured is not None and np.isfinite(self.mu_measured).any()
+        u = LEGENDRE_U_MEASURED if measured else LEGENDRE_U
+        nodes = mid[:, None] + half[:, None] * u[None, :]
         nodes.flags.writeable = False
         return nodes
 

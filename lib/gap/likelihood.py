@@ -248,7 +248,7 @@ def _posterior(p, design, use1, use2):
     logw, d1, d2 = node_terms(p, design, use1, use2)
     # p(v0 | reported, collision) p(z | v0, collision) = w_q p_z(z | v0) / P(collision): the
     # per-node collision probabilities cancel, leaving the unnormalised z prior.
-    logw = logw + np.log(K.LEGENDRE_W)[None, :, None]
+    logw = logw + np.log(K.speed_weights(logw.shape[1]))[None, :, None]
     total = logsumexp(logw.reshape(design.n, -1), axis=1)
     with np.errstate(invalid="ignore"):
         w = np.exp(logw - total[:, None, None])

@@ -17,6 +17,7 @@ from lib.gap.campaign import BASE_RANGES, RunSpec, prior_none_of, run_one
 from lib.gap.rates import wilson
 from lib.gap.synth import MISSPECIFICATIONS, Truth, at_edges
 from lib.parallel import run_parallel
+from lib.targets import TARGETS
 
 __all__ = [
     "MODELS_TRIED",
@@ -29,7 +30,7 @@ __all__ = [
 MODELS_TRIED = ("none", *MISSPECIFICATIONS)
 """The nuisance models the truths are drawn under: the assumed one first (the control)."""
 
-FALSE_ALARM_TARGET = 0.10
+FALSE_ALARM_TARGET = TARGETS["misspecified_false_alarms"].bound
 """False alarms of the point answer allowed under each misspecification (else the misfit alarm must fire)."""
 
 

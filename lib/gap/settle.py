@@ -107,18 +107,21 @@ def settle(accidents, vehicles, truths, n_tables=8, seed=0, n_jobs=1):
     pandas.DataFrame
         One row per (truth, measurement): ``truth``, ``effect``, ``measurement``,
         ``posterior_truth`` (mean over the tables) with ``posterior_lo``/``posterior_hi``
-        (a 95 % bootstrap interval), ``named_right`` (share of tables whose most probable model is the
-        truth) and ``n_tables``.
+        (a 95 % bootstrap interval), ``gain`` (the mean paired rise over the same tables as
+        recorded) with ``gain_lo``/``gain_hi``, ``named_right`` (share of tables whose most
+        probable model is the truth) and ``n_tables``.
     """
     seeds = np.random.SeedSequence(seed).spawn(len(truths))
     rows = []
     for (label, truth), ss in zip(truths.items(), seeds, strict=True):
         items = [(accidents, vehicles, truth, s) for s in ss.spawn(n_tables)]
         results = run_parallel(_one_table, items, n_jobs=n_jobs)
+        recorded = np.array([r["as recorded"][0] for r in results])
         for measurement in MEASUREMENTS:
             p = np.array([r[measurement][0] for r in results])
             right = np.array([r[measurement][1] == truth.effect for r in results])
             mean, lo, hi = mean_interval(p)
+            gain, gain_lo, gain_hi = mean_interval(p - recorded)
             rows.append(
                 {
                     "truth": label,
@@ -127,6 +130,9 @@ def settle(accidents, vehicles, truths, n_tables=8, seed=0, n_jobs=1):
                     "posterior_truth": mean,
                     "posterior_lo": lo,
                     "posterior_hi": hi,
+                    "gain": gain,
+                    "gain_lo": gain_lo,
+                    "gain_hi": gain_hi,
                     "named_right": float(right.mean()),
                     "n_tables": n_tables,
                 }

@@ -30,7 +30,13 @@ import time
 from pathlib import Path
 
 from lib.data import DataError, default_mode, write_atomic
-from lib.targets import CAMPAIGN_LARGE_RUNS, CAMPAIGN_RUNS
+from lib.targets import (
+    CAMPAIGN_LARGE_RUNS,
+    CAMPAIGN_RUNS,
+    MISSPECIFIED_MENU_RUNS,
+    MISSPECIFIED_NULL_RUNS,
+    ORACLE_TABLES,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOK_DIR = ROOT / "notebooks"
@@ -42,7 +48,13 @@ CASE_NOTEBOOK = NOTEBOOK_DIR / "10_case_study.ipynb"
 """The case report (``python -m lib case --html``)."""
 
 FULL_PARAMETERS = {
-    "08_withheld_effect_check": {"n_runs": CAMPAIGN_RUNS, "n_large_runs": CAMPAIGN_LARGE_RUNS},
+    "08_withheld_effect_check": {
+        "n_runs": CAMPAIGN_RUNS,
+        "n_large_runs": CAMPAIGN_LARGE_RUNS,
+        "oracle_tables": ORACLE_TABLES,
+        "mis_null": MISSPECIFIED_NULL_RUNS,
+        "mis_menu": MISSPECIFIED_MENU_RUNS,
+    },
 }
 """Parameters of the full report where a notebook's stored (fast) set is smaller."""
 
@@ -414,6 +426,59 @@ def _posterior_table(verdict):
     return rows
 
 
+def _misfit_sections(verdict):
+    """The verdict on misfit and cause, the anomalous accidents, the robust verdict, the crash tests."""
+    esc = html.escape
+    out = []
+    if verdict.get("verdict"):
+        misfit = verdict.get("misfit") or {}
+        p = misfit.get("p_value")
+        shown = "" if p is None else f" (the baseline's misfit p = {p:.3f})"
+        out.append(
+            f'<p id="misfit-verdict">Verdict: <b>{esc(verdict["verdict"])}</b>: '
+            f"{esc(verdict.get('verdict_text', ''))}{shown}.</p>"
+        )
+    robust = verdict.get("robust")
+    if robust:
+        out.append(
+            f'<p id="robust-verdict">With an outlier component: <b>{esc(robust["verdict"])}</b>, named '
+            f"{esc(robust['effect'])} (detection p = {robust['p_value']:.3f}, misfit p = "
+            f"{robust['misfit']['p_value']:.3f}); credible set {esc(', '.join(robust['credible_set']))}.</p>"
+        )
+    cases = verdict.get("anomalous_cases")
+    if cases:
+        out.append(
+            '<table id="anomalous-cases"><thead><tr><th>case</th><th>predictive p</th>'
+            "<th>what would reconcile it</th></tr></thead><tbody>"
+        )
+        for a in cases:
+            lines = "<br>".join(esc(line) for line in a["reconciled_by"])
+            out.append(
+                f'<tr class="anomalous"><td>{a["case"]}</td><td>{a["p_value"]:.3f}</td><td>{lines}</td></tr>'
+            )
+        out.append("</tbody></table>")
+    checks = verdict.get("external_check")
+    if checks:
+        out.append('<ul id="external-check">')
+        for c in checks:
+            law = (
+                ""
+                if c["law_within"] is None
+                else (
+                    f"; the named law gives {c['law_e'][0]:.2f}-{c['law_e'][1]:.2f} there "
+                    f"({'within' if c['law_within'] else 'outside'} the band)"
+                )
+            )
+            out.append(
+                f"<li>{esc(c['source'])}: restitution {c['e'][0]:.1f}-{c['e'][1]:.1f} at a struck-car "
+                f"velocity change of {c['delta_v_kmh'][0]:.1f}-{c['delta_v_kmh'][1]:.1f} km/h{esc(law)}; "
+                f"{len(c['accidents'])} real accidents in that range, {len(c['accidents_agreeing'])} "
+                "consistent with the band.</li>"
+            )
+        out.append("</ul>")
+    return out
+
+
 def write_index(build, pages, fast=False):
     """Write ``index.html``: claims beside measurements, the verdict, links to every page."""
     esc = html.escape
@@ -453,6 +518,7 @@ def write_index(build, pages, fast=False):
         parts.append('<p id="verdict">No verdict: the sim-to-real notebook was not part of this build.</p>')
     else:
         parts.append(f'<p id="verdict">{esc(verdict["summary"])}</p>')
+        parts.extend(_misfit_sections(verdict))
         parts.extend(_posterior_table(verdict))
         if verdict.get("notebook"):
             parts.append(f'<p><a href="{esc(verdict["notebook"])}.html">the diagnosis notebook</a></p>')

@@ -182,6 +182,16 @@ def test_index_shows_the_posterior_with_the_credible_set_and_the_power(served_re
     )
 
 
+def test_index_shows_the_verdict_the_anomalous_accidents_and_the_crash_test_check(served_report, tmp_path):
+    out, base = served_report
+    text = dump_dom(base + "index.html", tmp_path)
+    verdict = json.loads((out / "verdict.json").read_text())
+    assert f"Verdict: <b>{verdict['verdict']}</b>" in text and 'id="robust-verdict"' in text
+    cases = re.findall(r'<tr class="anomalous"><td>(\d+)</td>', text)
+    assert [int(c) for c in cases] == [a["case"] for a in verdict["anomalous_cases"]]
+    assert 'id="external-check"' in text and "SAE 931842" in text
+
+
 def test_a_notebook_page_renders_its_figures_with_code_folded(served_report, tmp_path):
     out, base = served_report
     text = dump_dom(base + "03_friction_pre_impact.html", tmp_path)
