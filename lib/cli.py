@@ -185,7 +185,9 @@ def cmd_campaign(args):
 
 def cmd_bench(args):
 
-    result = run_bench(quick=args.quick, progress=not args.json)
+    if args.keep_report:
+        refuse_overwrite([args.keep_report], False)
+    result = run_bench(quick=args.quick, progress=not args.json, keep_report=args.keep_report)
     if args.json:
         print_json(result)
         return 0
@@ -460,6 +462,7 @@ def build_parser():
     p = sub.add_parser("bench", help="benchmarks: speed against solve_ivp, the closed form and pycrash")
     p.add_argument("--quick", action="store_true", help="fewer repeats, no 200-run campaign")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--keep-report", metavar="DIR", help="keep the timed full report in DIR (must not exist)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("stress", help="random accidents end to end over a wide range: does any phase stall?")

@@ -489,15 +489,17 @@ def machine():
     }
 
 
-def time_report():
+def time_report(keep=None):
     """Wall time of ``python -m lib report`` (full parameters) into a temporary folder. [s]
 
-    None if the report failed (its error is then on stderr).
+    None if the report failed (its error is then on stderr). ``keep``: a folder to build the
+    report into and keep instead.
     """
     with tempfile.TemporaryDirectory(prefix="bench-report-") as folder:
+        out = Path(keep) if keep is not None else Path(folder) / "reports"
         t0 = time.perf_counter()
         proc = subprocess.run(
-            [sys.executable, "-m", "lib", "report", "--out", str(Path(folder) / "reports")],
+            [sys.executable, "-m", "lib", "report", "--out", str(out)],
             cwd=ROOT,
             capture_output=True,
             text=True,
@@ -509,8 +511,8 @@ def time_report():
     return elapsed
 
 
-def run(quick=False, progress=True):
-    """Measure every figure; returns the JSON-ready dict."""
+def run(quick=False, progress=True, keep_report=None):
+    """Measure every figure; returns the JSON-ready dict (``keep_report``: where the timed report stays)."""
 
     def say(text):
         if progress:
@@ -562,7 +564,7 @@ def run(quick=False, progress=True):
         result["campaign_200_s"] = t_camp
         result["campaign_peak_memory_mb"] = campaign_memory.peak_mb
         say("the full report (make report after install), into a temporary folder")
-        result["report_s"] = time_report()
+        result["report_s"] = time_report(keep_report)
     else:
         result["campaign_200_s"] = None
         result["campaign_peak_memory_mb"] = None
