@@ -8,7 +8,8 @@ models <- methods <- ``gap`` <- ``workbook`` <- ``cli``.
 Models
 
 ``units``        constants and the unit conversions used at the edges
-``data``         Table 1 and the vehicle table, loaded and validated
+``csvfiles``     CSV tables read cell by cell (one-line errors), files written safely
+``data``         Table 1, the vehicle table and the crash tests: schemas and loading
 ``ranges``       every range, bound and start value, with its unit and source
 ``targets``      the campaign's and the benchmark's targets, in one table
 ``impact``       planar impulse impact model with normal and tangential restitution

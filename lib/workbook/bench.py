@@ -77,7 +77,7 @@ from lib.vehicle import (
     simulate_phase,
     vehicles_from_table,
 )
-from lib.workbook.explorer import Explorer
+from lib.workbook.panel import Explorer
 from lib.workbook.stress import run_stress
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -300,9 +300,9 @@ def test_report_records_its_final_folder_and_is_readable(served_report):
 # --- the explorer live in JupyterLab at a 1280x720 window ----------------------------------------
 
 PANEL_NOTEBOOK = """from lib import data, tarm
-from lib.workbook import explorer
+from lib.workbook.panel import Explorer
 accidents, vehicles = data.load_accidents(), data.load_vehicles()
-panel = explorer.Explorer(accidents, vehicles, fits=tarm.reconstruct(accidents, vehicles), case=2)
+panel = Explorer(accidents, vehicles, fits=tarm.reconstruct(accidents, vehicles), case=2)
 panel.load("TM")  # clamps e = 1.12: the notes line is shown
 panel.show()"""
 

@@ -6,13 +6,16 @@ import json
 
 import pytest
 
+import lib.workbook.panel as explorer_panel
 from lib import tarm
+from lib.vehicle import vehicles_from_table
 from lib.workbook import explorer
+from lib.workbook.panel import Explorer
 
 
 @pytest.fixture(scope="module")
 def panel(accidents, vehicles):
-    return explorer.Explorer(accidents, vehicles, fits=tarm.reconstruct(accidents, vehicles), case=1)
+    return Explorer(accidents, vehicles, fits=tarm.reconstruct(accidents, vehicles), case=1)
 
 
 def test_tarm_estimate_reproduces_the_rest_positions(panel):
@@ -70,7 +73,7 @@ def test_case_change_loads_its_estimate(panel):
 
 def test_case_change_simulates_once(panel, monkeypatch):
     calls = []
-    monkeypatch.setattr(explorer, "explore", lambda *a: calls.append(a) or _explore(*a))
+    monkeypatch.setattr(explorer_panel, "explore", lambda *a: calls.append(a) or _explore(*a))
     panel.w_case.value = 5  # reported 40 km/h, case 1 30 km/h: the speed slider's range moves
     assert len(calls) == 1 and panel.result.settings.case == 5
     panel.w_case.value = 1
@@ -180,7 +183,7 @@ def test_export_writes_settings_and_figure_and_never_overwrites(panel, tmp_path)
 
 
 def test_export_button_writes_into_the_panels_folder(accidents, vehicles, tmp_path):
-    small = explorer.Explorer(accidents, vehicles, case=13, export_dir=tmp_path / "files")
+    small = Explorer(accidents, vehicles, case=13, export_dir=tmp_path / "files")
     small.w_mu_pre.value = 0.59  # 6 m of skid from 20 km/h: no impact at this friction
     small.b_export.click()
     (written,) = (tmp_path / "files").glob("*.json")
@@ -212,7 +215,7 @@ def test_the_top_view_shows_the_simulated_paths_and_follows_the_sliders(panel):
 
 def test_the_top_view_of_an_accident_that_does_not_happen(accidents, vehicles):
     cases = {c.case: c for c in tarm.cases_from_table(accidents)}
-    cars = explorer.vehicles_from_table(vehicles)
+    cars = vehicles_from_table(vehicles)
     s = explorer.Settings(1, 30.0, 0.5, 0.5, 0.5, 0.1)
     result = explorer.explore(cases[1], cars, s)
     assert not result.impacted and "no_impact" in result.trajectory.note

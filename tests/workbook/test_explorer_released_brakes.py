@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from lib.workbook import explorer
+from lib.workbook.panel import Explorer
 
 # The closed-form tail of the last 2 cm/s is exact for a sliding wheel; for one that partly
 # adheres it is within 0.5 mm of an integration down to 1e-6 m/s (lib.vehicle), so distances along
@@ -15,7 +16,7 @@ TAIL_M = 1e-4
 
 @pytest.fixture(scope="module")
 def panel(accidents, vehicles):
-    return explorer.Explorer(accidents, vehicles, case=1)  # the TM estimates: no fit needed
+    return Explorer(accidents, vehicles, case=1)  # the TM estimates: no fit needed
 
 
 def _positions(slider):
