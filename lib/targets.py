@@ -82,8 +82,8 @@ TARGETS = {
         Target("batch_sims_per_s", "bench", ">=", 1e5, "6", fmt="g"),
         Target("diagnose_18_s", "bench", "<=", 15.0, "11", fmt="g", unit="s"),
         Target("campaign_200_s", "bench", "<=", 600.0, "11", fmt="g", unit="s"),
-        # The report: 12 minutes as issue 11 set it, 25 once issue 12 added 120 runs under wrong models.
-        Target("report_s", "bench", "<=", 1500.0, "11, 12", fmt="g", unit="s"),
+        # The report: 12 minutes as issue 11 set it (issue 12's 120 runs under wrong models count in it).
+        Target("report_s", "bench", "<=", 720.0, "11", fmt="g", unit="s"),
         Target("explorer_redraw_ms", "bench", "<=", 50.0, "6", fmt="g", unit="ms"),
         Target("peak_memory_mb", "bench", "<=", 2048.0, "6", fmt="g", unit="MB"),
         # The stress test of random accidents (issue 10): none stalls, none needs many steps, and

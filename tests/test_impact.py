@@ -213,7 +213,9 @@ vec = st.tuples(coord, coord)
     vec,
     yaw,
     coef,
-    st.floats(0, 5),
+    # A subnormal friction (below 2.2e-308) keeps only a few digits in mu * p_n, so the friction
+    # cone can be checked only to round-off of 5e-324: not a friction anyone measures.
+    st.floats(0, 5, allow_subnormal=False),
 )
 def test_sliding_treatment_never_creates_energy(m1, i1, m2, i2, r1, r2, angle, v1, w1, v2, w2, e_n, mu_c):
     # Any eccentric geometry, any friction (large friction: the slip halts and sticks).

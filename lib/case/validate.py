@@ -22,13 +22,20 @@ CHECKED = {"speed_at_braking_kmh": "true_speed_kmh", "impact_speed_kmh": "impact
 
 
 def wilson(covered, n, z=1.959964):
-    """Wilson score interval of a proportion (95 % by default): ``(low, high)``."""
+    """Wilson score interval of a proportion (95 % by default): ``(low, high)``; NaNs when ``n`` is 0.
+
+    The one implementation: the case study's coverage and the diagnosis' rates
+    (:mod:`lib.gap.rates`) both use it.
+    """
     if n == 0:
         return math.nan, math.nan
     p = covered / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return centre - half, centre + half
+    # At 0 (or all) successes the bound is exactly 0 (or 1); the formula leaves a round-off of 1e-17.
+    low = 0.0 if covered == 0 else centre - half
+    high = 1.0 if covered == n else centre + half
+    return low, high
 
 
 def coverage(table, latents, vehicles, evidence_of, samples=2000, seed=0, per_surface=None):

@@ -1,4 +1,5 @@
-"""Rates and their intervals: Wilson intervals, detection curves, paired comparisons.
+"""Rates and their intervals: Wilson intervals (from :mod:`lib.case.validate`), detection curves,
+paired comparisons.
 
 Shared by the design's power (:mod:`lib.gap.power`), the campaign
 (:mod:`lib.gap.campaign`) and the yardstick (:mod:`lib.gap.yardstick`).
@@ -9,15 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-
-def wilson(successes, trials, z=1.96):
-    """Wilson score interval of a proportion (95 % by default); (nan, nan) without trials."""
-    if trials == 0:
-        return (float("nan"), float("nan"))
-    p = successes / trials
-    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
-    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
-    return (float(centre - half), float(centre + half))
+from lib.case.validate import wilson  # noqa: F401  (re-exported: the one Wilson interval)
 
 
 def logistic_fit(x, y):

@@ -133,6 +133,18 @@ def test_cli_diagnose_json(tmp_path, accidents, vehicles):
         }
         assert effects.get(eid).realistic[0] <= out["upper_limits"][eid] <= effects.get(eid).realistic[1]
     assert out["effect"] in ("none", *effects.MENU)
+    # The diagnosis under a wrong model (issue 12): the misfit apart from the cause, the verdict,
+    # the accidents outside the model, and the same answer with an outlier component.
+    assert set(out["misfit"]) >= {"p_value", "rejected"} and 0 < out["misfit"]["p_value"] <= 1
+    assert out["misfit"]["rejected"] == (out["misfit"]["p_value"] <= 0.05)
+    assert out["verdict"] in ("fits", "explained", "unexplained", "undecided")
+    for anomaly in out["anomalous_cases"]:
+        assert set(anomaly) >= {"case", "p_value", "reconciled_by"} and anomaly["case"] in set(table["case"])
+        assert all(isinstance(text, str) and text for text in anomaly["reconciled_by"])
+    assert out["robust"]["verdict"] in ("fits", "explained", "unexplained", "undecided")
+    assert {"effect", "misfit", "verdict", "posterior"} <= set(out["robust"])
+    assert set(out["robust"]["outlier_probability"]) == {str(c) for c in table["case"]}
+    assert all(0.0 <= p <= 1.0 for p in out["robust"]["outlier_probability"].values())
     assert {"name", "value", "low", "high", "unit"} <= set(out["magnitude"])
     assert len(out["ranking"]) == len(effects.MENU)
     assert all({"effect", "gap_after_m", "score"} <= set(r) for r in out["ranking"])
