@@ -34,7 +34,7 @@ from lib.data import (
 )
 from lib.gap import diagnose, effects
 from lib.gap.campaign import run_campaign, summarize
-from lib.gap.synth import generate, write_table
+from lib.gap.synth import MISSPECIFICATIONS, generate, write_table
 from lib.tarm import reconstruct
 from lib.traditional import traditional_table
 from lib.workbook.bench import run as run_bench
@@ -108,16 +108,28 @@ def cmd_diagnose(args):
 
     accidents, vehicles = _load(args)
     _require_null_tables(args.bootstrap)
+    for flag, value in (("--prior-none", args.prior_none), ("--credible-level", args.credible_level)):
+        if value is not None and not 0.0 < value < 1.0:
+            raise DataError(f"{flag} {value}: must lie strictly between 0 and 1")
     diag = diagnose(
-        accidents, vehicles, n_boot=args.bootstrap, seed=args.seed, n_jobs=args.jobs, progress=True
+        accidents,
+        vehicles,
+        n_boot=args.bootstrap,
+        seed=args.seed,
+        n_jobs=args.jobs,
+        progress=True,
+        prior_none=args.prior_none,
+        credible_level=args.credible_level,
+        power=not args.no_power,
     )
     if args.json:
         print_json(diag.to_json())
         return 0
     print(diag.summary())
-    print(f"detection: max LRT {diag.statistic:.2f} over the menu ({diag.null_statistics.size} null tables)")
-    if diag.indistinguishable_from:
-        print("indistinguishable from:", ", ".join(diag.indistinguishable_from))
+    print(
+        f"detection: log summed Bayes factor {diag.statistic:.2f}, p = {diag.p_value:.3f} "
+        f"({diag.null_statistics.size} of at most {diag.n_bootstrap_max} null tables)"
+    )
     print(diag.ranking.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
     return 0
 
@@ -135,6 +147,7 @@ def cmd_synth(args):
             seed=args.seed,
             noise_scale=args.noise_scale,
             kind=args.design,
+            misspecify=args.misspecify,
         )
     except (ValueError, RuntimeError) as exc:
         raise DataError(f"synth: {exc}") from None
@@ -172,7 +185,9 @@ def cmd_campaign(args):
 
 def cmd_bench(args):
 
-    result = run_bench(quick=args.quick, progress=not args.json)
+    if args.keep_report:
+        refuse_overwrite([args.keep_report], False)
+    result = run_bench(quick=args.quick, progress=not args.json, keep_report=args.keep_report)
     if args.json:
         print_json(result)
         return 0
@@ -351,7 +366,17 @@ def build_parser():
     _add_data(p)
     p.add_argument("--bootstrap", type=int, default=39, help="null tables for the detection test")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jobs", type=int, default=1, help="local workers for the bootstrap (-1: all cores)")
+    p.add_argument(
+        "--jobs", type=int, default=-1, help="local workers for the null and power tables (-1: all cores)"
+    )
+    p.add_argument(
+        "--prior-none",
+        type=float,
+        default=None,
+        help="prior probability of no effect (default: an equal share)",
+    )
+    p.add_argument("--credible-level", type=float, default=0.9, help="level of the credible set and limits")
+    p.add_argument("--no-power", action="store_true", help="skip the power of the design (faster)")
     p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("case", help="one accident with intervals: both directions, but-for, sensitivity")
@@ -408,6 +433,12 @@ def build_parser():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise-scale", type=float, default=1.0, help="distance noise relative to 0.1 m")
     p.add_argument("--design", choices=["table1", "random"], default=None)
+    p.add_argument(
+        "--misspecify",
+        choices=["none", *MISSPECIFICATIONS],
+        default="none",
+        help="a wrong nuisance model of the truth (the campaign's misspecifications)",
+    )
     p.add_argument("--out", required=True, help="CSV to write (the truth goes to OUT.truth.json)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.add_argument("--data", default=None, help="table whose design is used (default data/accidents.csv)")
@@ -431,6 +462,7 @@ def build_parser():
     p = sub.add_parser("bench", help="benchmarks: speed against solve_ivp, the closed form and pycrash")
     p.add_argument("--quick", action="store_true", help="fewer repeats, no 200-run campaign")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--keep-report", metavar="DIR", help="keep the timed full report in DIR (must not exist)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("stress", help="random accidents end to end over a wide range: does any phase stall?")

@@ -25,7 +25,7 @@ class Target:
     """
 
     key: str
-    scope: str  # "campaign", "bench" or "case"
+    scope: str  # "campaign", "misspecified", "bench" or "case"
     op: str
     bound: float | tuple
     issue: str
@@ -60,22 +60,30 @@ class Target:
 TARGETS = {
     t.key: t
     for t in (
-        # The withheld-effect campaign (issue 4): 200 blind runs on Table 1's design.
-        Target("false_alarm_rate_null", "campaign", "<=", 0.05, "4"),
+        # The withheld-effect campaign: 200 blind runs on Table 1's design (issues 4 and 11).
+        Target("false_alarm_rate_null", "campaign", "<=", 0.05, "4, 11"),
         Target("false_alarm_rate_null_high_noise", "campaign", "<=", 0.05, "4", check=False),
         Target("right_effect_strong", "campaign", ">=", 0.90, "4"),
         Target("right_effect_realistic", "campaign", ">=", 0.75, "4"),
-        Target("coverage_90", "campaign", "in", (0.86, 0.94), "4"),
-        Target("coverage_90_all_effect_runs", "campaign", "in", (0.86, 0.94), "4"),
+        Target("interval_coverage_90_all_effect_runs", "campaign", "in", (0.86, 0.94), "4"),
+        Target("credible_set_coverage", "campaign", "in", (0.86, 0.94), "11"),
+        Target("expected_calibration_error", "campaign", "<=", 0.05, "11"),
+        Target("ratio_to_oracle_struck_rolling", "campaign", ">=", 0.90, "11"),
+        Target("ratio_to_oracle_restitution_speed", "campaign", ">=", 0.90, "11"),
         Target("gap_after_true_over_floor", "campaign", "about", 1.0, "4"),
         Target("null_gap_over_floor", "campaign", "about", 1.0, "4"),
-        # The benchmark (issue 6).
+        # Under wrong nuisance models (issue 12): per misspecification, false alarms of the point
+        # answer at most 10 %, or the misfit alarm fires in every run that was a false alarm.
+        Target("misspecified_false_alarms", "misspecified", "<=", 0.10, "12"),
+        # The benchmark (issue 6; the diagnosis' and the campaign's times as issue 11 set them).
         Target("sim_speedup_vs_solve_ivp", "bench", ">=", 50.0, "6", fmt="g"),
         Target("sim_agreement_m", "bench", "<=", 0.001, "6", fmt="g", unit="m"),
         Target("pycrash_sim_speedup", "bench", ">=", 20.0, "6", fmt="g"),
         Target("batch_sims_per_s", "bench", ">=", 1e5, "6", fmt="g"),
-        Target("diagnose_18_s", "bench", "<=", 10.0, "6", fmt="g", unit="s"),
-        Target("campaign_200_s", "bench", "<=", 300.0, "6", fmt="g", unit="s"),
+        Target("diagnose_18_s", "bench", "<=", 15.0, "11", fmt="g", unit="s"),
+        Target("campaign_200_s", "bench", "<=", 600.0, "11", fmt="g", unit="s"),
+        # The report: 12 minutes as issue 11 set it (issue 12's 120 runs under wrong models count in it).
+        Target("report_s", "bench", "<=", 720.0, "11", fmt="g", unit="s"),
         Target("explorer_redraw_ms", "bench", "<=", 50.0, "6", fmt="g", unit="ms"),
         Target("peak_memory_mb", "bench", "<=", 2048.0, "6", fmt="g", unit="MB"),
         # The stress test of random accidents (issue 10): none stalls, none needs many steps, and
@@ -96,8 +104,13 @@ CAMPAIGN_RUNS = 200
 """Blind runs of the full campaign (notebook 08's report run, the benchmark)."""
 CAMPAIGN_LARGE_RUNS = 24
 """Runs of the campaign at a larger design (notebook 08's report run)."""
+MISSPECIFIED_NULL_RUNS = 12
+MISSPECIFIED_MENU_RUNS = 8
+"""Null and menu-effect runs per wrong nuisance model (notebook 08's report run)."""
+ORACLE_TABLES = 100
+"""Null tables the semi-oracle's threshold is set on (notebook 08's report run)."""
 
 
 def of_scope(scope):
-    """The targets of one scope (``campaign``, ``bench`` or ``case``), by key."""
+    """The targets of one scope (``campaign``, ``misspecified``, ``bench`` or ``case``), by key."""
     return {k: t for k, t in TARGETS.items() if t.scope == scope}

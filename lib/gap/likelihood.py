@@ -9,17 +9,17 @@ both distances).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 from scipy.special import logsumexp
 
-from lib.data import SPEED_STEP_KMH
+from lib.data import DISTANCE_STEP_M
 from lib.gap import _kernels as K
 from lib.gap import effects
 from lib.ranges import BASE
-from lib.units import kmh_to_mps
+from lib.units import kmh_to_mps, mps_to_kmh
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,66 @@ class Params:
         return K.EFFECT_CODES[self.effect]
 
 
+OUTLIER_SHARE = 0.05
+"""Prior probability that an accident is an outlier (recorded or behaving outside the model)."""
+OUTLIER_RANGE_M = 30.0
+"""An outlier's recorded distances are anything from 0 to this, each, at the table's 0.1 m step. [m]"""
+
+
+@dataclass(frozen=True)
+class Outliers:
+    """A robust likelihood: each accident follows the model, or with prior ``share`` is an outlier.
+
+    An outlier's two recorded distances are spread evenly over 0 to ``range_m`` at
+    the recording step, so its log-likelihood is ``2 log(step / range_m)`` whatever
+    the parameters (-11.8 nats at the defaults): an accident the model would give
+    less than that no longer pulls the shared parameters, and the posterior
+    probability that it is an outlier says so.
+    """
+
+    share: float = OUTLIER_SHARE
+    range_m: float = OUTLIER_RANGE_M
+
+    @property
+    def log_density(self):
+        return 2.0 * np.log(DISTANCE_STEP_M / self.range_m)
+
+    def contaminate(self, design, rng):
+        """``design`` with each accident made an outlier with probability ``share`` (distances redrawn)."""
+        hit = rng.uniform(size=design.n) < self.share
+        if not hit.any():
+            return design
+        d1, d2 = (
+            np.round(rng.uniform(0.0, self.range_m, design.n) / DISTANCE_STEP_M) * DISTANCE_STEP_M
+            for _ in range(2)
+        )
+        return replace(design, d1=np.where(hit, d1, design.d1), d2=np.where(hit, d2, design.d2))
+
+    def combine(self, values, grads=None):
+        """Per-accident robust log-likelihoods, and the gradient summed with the in-model weights.
+
+        Parameters
+        ----------
+        values : array (n,)
+            Each accident's log-likelihood under the model. [nats]
+        grads : array (n, k), optional
+            Their gradients.
+
+        Returns
+        -------
+        values : array (n,)
+        grad : array (k,) or None
+        inlier : array (n,)
+            Each accident's probability of following the model, at these parameters.
+        """
+        a = np.log1p(-self.share) + np.asarray(values, float)
+        b = np.log(self.share) + self.log_density
+        total = np.logaddexp(a, b)
+        inlier = np.exp(a - total)
+        grad = None if grads is None else (inlier[:, None] * grads).sum(axis=0)
+        return total, grad, inlier
+
+
 def forward(p, design, speed, z):
     """The reduced model: friction, |dmu/dz|, both post-impact distances and the impact speed.
 
@@ -107,9 +167,7 @@ def forward(p, design, speed, z):
 
 def speed_nodes(design):
     """Speeds at the Gauss-Legendre nodes of each rounding step, shape (n, Q). [m/s]"""
-    mid = 0.5 * (design.speed_lo + design.speed_hi)
-    half = 0.5 * (design.speed_hi - design.speed_lo)
-    return mid[:, None] + half[:, None] * K.LEGENDRE_U[None, :]
+    return design.speed_nodes
 
 
 def node_terms(p, design, use1=True, use2=True):
@@ -135,17 +193,19 @@ def loglik(p, design):
     array, shape (n,)
         Per accident, log p(d1, d2 | reported speed, braking distance, collision). [nats]
     """
-    return _loglik(p, design, None, with_grad=False)[:, K.G_VALUE]
+    return _loglik(p, design, None, K.GRAD_NONE)[:, K.G_VALUE]
 
 
-def loglik_and_grad(p, design, cache=None):
+def loglik_and_grad(p, design, cache=None, magnitude=True):
     """Per-accident log-likelihood (n,) and its gradient (n, 6): shared parameters, then magnitude.
 
     ``cache`` (n,) carries each accident's integrand mode from one call to the
     next (NaN: search afresh); a fit passes one so that successive parameter
     sets start from the last modes. Under ``none`` the gradient has 5 columns.
+    ``magnitude=False`` leaves the magnitude's column at 0 (half the cost, for
+    integrals over the shared parameters at a fixed magnitude).
     """
-    out = _loglik(p, design, cache, with_grad=True)
+    out = _loglik(p, design, cache, K.GRAD_ALL if magnitude else K.GRAD_SHARED)
     grad = out[:, K.G_GRAD :]
     return out[:, K.G_VALUE], (grad if p.effect != "none" else grad[:, :5])
 
@@ -161,17 +221,24 @@ def magnitude_step(effect, magnitude):
     return h
 
 
-def _loglik(p, design, cache, with_grad):
+def _loglik(p, design, cache, grad_mode):
+    return loglik_kernel_call(
+        p.code, p.kernel_vector(), design, cache, magnitude_step(p.effect, p.magnitude), grad_mode
+    )
+
+
+def loglik_kernel_call(code, th, design, cache, h_magnitude, grad_mode):
+    """The likelihood kernel on a design's packed rows and speed nodes: ``(n, N_GRAD)``."""
     out = np.zeros((design.n, K.N_GRAD))
     K.loglik_grad_kernel(
-        p.code,
-        p.kernel_vector(),
-        design.rows(),
-        speed_nodes(design),
+        code,
+        th,
+        design.packed,
+        design.speed_nodes,
         np.full(design.n, np.nan) if cache is None else cache,
         out,
-        magnitude_step(p.effect, p.magnitude),
-        with_grad,
+        h_magnitude,
+        grad_mode,
     )
     return out
 
@@ -181,7 +248,7 @@ def _posterior(p, design, use1, use2):
     logw, d1, d2 = node_terms(p, design, use1, use2)
     # p(v0 | reported, collision) p(z | v0, collision) = w_q p_z(z | v0) / P(collision): the
     # per-node collision probabilities cancel, leaving the unnormalised z prior.
-    logw = logw + np.log(K.LEGENDRE_W)[None, :, None]
+    logw = logw + np.log(K.speed_weights(logw.shape[1]))[None, :, None]
     total = logsumexp(logw.reshape(design.n, -1), axis=1)
     with np.errstate(invalid="ignore"):
         w = np.exp(logw - total[:, None, None])
@@ -216,7 +283,8 @@ def predict(p, design):
     speeds_kmh, post = speed_posterior(p, design)
     mean_kmh = np.sum(post * speeds_kmh[None, :], axis=1)
     var_kmh2 = np.sum(post * (speeds_kmh[None, :] - mean_kmh[:, None]) ** 2, axis=1)
-    sd_kmh = np.sqrt(var_kmh2 + SPEED_STEP_KMH**2 / 12.0)
+    step_kmh = mps_to_kmh(design.speed_hi - design.speed_lo)  # each accident's reporting step (0: measured)
+    sd_kmh = np.sqrt(var_kmh2 + step_kmh**2 / 12.0)
     out["speed_pred_kmh"] = mean_kmh
     out["speed_sd_kmh"] = sd_kmh
     out["speed_err_kmh"] = design.reported_kmh - mean_kmh
