@@ -57,15 +57,18 @@ Modules, in the order the method runs:
 
 ``effects``     the candidate unmodelled effects and what each does to the full simulation
 ``design``      an accident table as the diagnosis sees it (arrays, SI units)
+``_layout``     the compiled model's named array indices and effect codes
 ``_kernels``    all compiled code: the reduced model and its marginal likelihood
 ``likelihood``  the readable API of the kernels: parameters, forward model, likelihood, predictions
 ``fitting``     maximum-likelihood calibration within the published ranges (:mod:`lib.ranges`)
 ``evidence``    marginal likelihood of each model: Laplace over the shared parameters, quadrature
                 over the magnitude, Bayes factors
+``reference``   the brute-force check of the evidence (importance sampling)
 ``posterior``   posterior probabilities of the models, by phase and car, the credible set
 ``detect``      the detection's statistic and its bootstrap calibration; the point answer
 ``crossval``    the gap out of sample (leave one out; nested: the model chosen inside each fold)
 ``power``       what the design could have seen: power per effect, accidents needed
+``locate``      where the gap lies: per accident, per parameter range, per phase and car
 ``anomalies``   per-accident predictive checks and what reconciles an anomalous accident
 ``partial``     effects acting in a share of the accidents (mixtures), per-accident probabilities
 ``diagnosis``   the whole answer and its report (:func:`diagnose`, :class:`Diagnosis`)
@@ -94,12 +97,14 @@ from lib.gap.detect import (
     score_statistics,
     signatures,
 )
-from lib.gap.diagnosis import Diagnosis, breakdown, diagnose, localise, parameter_edges, where_it_lies
-from lib.gap.evidence import Evidence, importance_log_z, menu_evidence
+from lib.gap.diagnosis import Diagnosis, diagnose, localise
+from lib.gap.evidence import Evidence, menu_evidence
 from lib.gap.fitting import INTERVAL_LEVEL, Fit, bounds, fit, fit_nested, null_magnitude, profile_interval
 from lib.gap.likelihood import Params, forward, loglik, loglik_and_grad, predict, speed_posterior
+from lib.gap.locate import breakdown, parameter_edges, where_it_lies
 from lib.gap.posterior import CREDIBLE_LEVEL, ModelPosterior, model_posterior, prior_shares
 from lib.gap.power import design_power
+from lib.gap.reference import importance_log_z
 from lib.ranges import BASE, PHYSICAL, PLAUSIBLE, START
 
 __all__ = [

@@ -8,6 +8,7 @@ Plain floats and packed arrays with named indices (as :mod:`lib.vehicle` does wi
 
 The effect acting is an integer code (``EFFECT_*``, :data:`EFFECT_CODES`). The readable API
 around these kernels is :mod:`lib.gap.likelihood`; the model is described in :mod:`lib.gap`.
+The indices and codes are defined in :mod:`lib.gap._layout` and re-exported here.
 """
 
 from __future__ import annotations
@@ -19,58 +20,9 @@ import numpy as np
 from scipy.special import roots_hermite, roots_legendre
 
 from lib.data import DISTANCE_STEP_M
+from lib.gap._layout import *  # the named indices and effect codes (re-exported: K.A_SURFACE, ...)
 from lib.inline import lockup_friction_kernel, skid_distance_kernel, stop_friction_kernel
 from lib.units import G
-
-# Effect codes of the compiled model (the menu, then the probes of "where it lies").
-EFFECT_NONE = 0
-EFFECT_STRUCK_ROLLING = 1
-EFFECT_LOCKUP_DELAY = 2
-EFFECT_SPEED_FRICTION = 3
-EFFECT_SPEED_BIAS = 4
-EFFECT_RESTITUTION_SPEED = 5
-EFFECT_PRE_FRICTION_FACTOR = 6
-EFFECT_MASS_RATIO_FACTOR = 7
-EFFECT_STRIKING_POST_FACTOR = 8
-EFFECT_STRUCK_POST_FACTOR = 9
-EFFECT_CODES = {
-    "none": EFFECT_NONE,
-    "struck_rolling": EFFECT_STRUCK_ROLLING,
-    "lockup_delay": EFFECT_LOCKUP_DELAY,
-    "speed_friction": EFFECT_SPEED_FRICTION,
-    "speed_bias": EFFECT_SPEED_BIAS,
-    "restitution_speed": EFFECT_RESTITUTION_SPEED,
-    "pre_friction_factor": EFFECT_PRE_FRICTION_FACTOR,
-    "mass_ratio_factor": EFFECT_MASS_RATIO_FACTOR,
-    "striking_post_factor": EFFECT_STRIKING_POST_FACTOR,
-    "struck_post_factor": EFFECT_STRUCK_POST_FACTOR,
-}
-"""Effect identifier -> code of the compiled model."""
-
-# Model parameters: the shared parameters (in the order of lib.ranges.BASE), then the magnitude.
-P_MU_ICY, P_MU_SNOWY, P_TAU, P_E0, P_SIGMA, P_MAGNITUDE = range(6)
-N_PARAMS = 6
-
-# One accident: surface (0 icy, 1 snowy), braking distance [m], masses [kg], recorded post-impact
-# distances [m], whether each distance enters the likelihood (1.0) or is predicted (0.0), and a
-# measured road friction (a test skid's) with the sd of its log (0: not measured).
-A_SURFACE, A_BRAKING, A_M1, A_M2, A_D1, A_D2, A_USE1, A_USE2, A_MU_MEASURED, A_MU_LOG_SD = range(10)
-N_ROW = 10
-
-# Quadrature workspace of one accident: log weight, both distances, impact speed, z, the log
-# integrand itself, the friction and the integrand's slope in e0, at each (speed node, t node).
-W_LOGW, W_D1, W_D2, W_VI, W_Z, W_LI, W_MU, W_DE0 = range(8)
-N_WORK = 8
-
-# Output of the likelihood kernel: the value, then the gradient in the P_* order.
-G_VALUE = 0
-G_GRAD = 1
-N_GRAD = 1 + N_PARAMS
-
-# What the likelihood kernel differentiates: nothing, the shared parameters, or also the magnitude.
-GRAD_NONE = 0
-GRAD_SHARED = 1
-GRAD_ALL = 2
 
 FRICTION_DROP_SPEED_MPS = 10.0
 """``speed_friction``'s magnitude is the relative fall of friction at this sliding speed. [m/s]"""

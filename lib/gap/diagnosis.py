@@ -12,7 +12,6 @@ held at 5 % (:func:`lib.gap.detect.decide`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,11 +34,12 @@ from lib.gap.detect import (
     table_statistics,
     verdict,
 )
-from lib.gap.fitting import fit, fit_nested
+from lib.gap.fitting import fit
 from lib.gap.likelihood import Outliers, Params, loglik
+from lib.gap.locate import parameter_edges, where_it_lies
 from lib.gap.posterior import CREDIBLE_LEVEL, indistinguishable, model_posterior
 from lib.gap.power import N_POWER, design_power
-from lib.ranges import BASE, PLAUSIBLE
+from lib.ranges import BASE
 
 VERDICT_WORDS = {
     "fits": "the baseline fits them",
@@ -230,42 +230,6 @@ class Diagnosis:
 
 def _rms(x):
     return float(np.sqrt(np.mean(np.square(x))))
-
-
-def parameter_edges(design, base, tol=0.01):
-    """The baseline's parameters against their plausible ranges, and where they go unbounded.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Per shared parameter: ``value``, ``plausible_low``/``plausible_high``,
-        ``at_edge`` (``lower``, ``upper`` or empty), ``unbounded_value`` (the fit
-        within the physical bounds) and ``beyond_plausible``.
-    """
-    wide = fit(design, start=base.params, kind="physical")
-    rows = []
-    present = set(design.surface.tolist())
-    for k in BASE:
-        if (k == "mu_icy" and 0 not in present) or (k == "mu_snowy" and 1 not in present):
-            continue
-        lo, hi = PLAUSIBLE[k]
-        value = getattr(base.params, k)
-        free = getattr(wide.params, k)
-        span = hi - lo
-        at_edge = "lower" if value - lo <= tol * span else "upper" if hi - value <= tol * span else ""
-        beyond = "below" if free < lo - tol * span else "above" if free > hi + tol * span else ""
-        rows.append(
-            {
-                "parameter": k,
-                "value": value,
-                "plausible_low": lo,
-                "plausible_high": hi,
-                "at_edge": at_edge,
-                "unbounded_value": free,
-                "beyond_plausible": beyond,
-            }
-        )
-    return pd.DataFrame(rows)
 
 
 def localise(effect, indistinguishable=()):
@@ -493,48 +457,3 @@ def _robust_answer(
         "outlier_probability": {int(c): float(1 - w) for c, w in zip(design.case, inlier, strict=True)},
         "baseline": {k: getattr(robust_base.params, k) for k in BASE},
     }
-
-
-def where_it_lies(design, base, cv_base):
-    """Per phase and car: how much of the out-of-sample gap one free factor there removes."""
-    rows = []
-    for pid, spec in effects.PROBES.items():
-        f = fit_nested(design, base, pid)
-        cv = cross_validate(design, f)
-        rows.append(
-            {
-                "probe": pid,
-                "phase": spec.phase,
-                "vehicle": spec.vehicle,
-                "factor": math.exp(f.params.magnitude),
-                "lrt": 2.0 * (f.loglik - base.loglik),
-                "score": cv.score - cv_base.score,
-                "gap_after_m": cv.gap_m(),
-                "gap_removed": share_removed(cv_base.gap_m(), cv.gap_m()),
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def breakdown(diag):
-    """Per accident, out of sample under the baseline: each observable's error and z-score.
-
-    Parameters
-    ----------
-    diag : Diagnosis
-
-    Returns
-    -------
-    pandas.DataFrame
-        Per case: surface, each observable's prediction, sd, error and z-score
-        ([m], [km/h], [-]), ``rest_error_m`` [m] and the out-of-sample ``log_score`` [nats].
-    """
-    p = diag.cv["none"].predictions.copy()
-    d = diag.design
-    p.insert(1, "surface", np.where(d.surface == 1, "snowy", "icy"))
-    p["rest_error_m"] = np.sqrt(p["d1_err"] ** 2 + p["d2_err"] ** 2)
-    for k in ("d1", "d2"):
-        p[f"{k}_z"] = p[f"{k}_err"] / p[f"{k}_sd"]
-    p["speed_z"] = p["speed_err_kmh"] / p["speed_sd_kmh"]
-    p["log_score"] = diag.cv["none"].log_score
-    return p

@@ -8,10 +8,11 @@ import pytest
 
 from lib import gap
 from lib.gap import effects
-from lib.gap.evidence import effect_evidence, importance_log_z, menu_evidence
+from lib.gap.evidence import effect_evidence, menu_evidence
 from lib.gap.posterior import expected_calibration_error, model_posterior, prior_shares
 from lib.gap.power import accidents_for
 from lib.gap.rates import paired_ratio, wilson
+from lib.gap.reference import importance_log_z
 from lib.gap.synth import generate
 from lib.ranges import MAGNITUDES
 
