@@ -169,3 +169,8 @@ def test_real_verdict_is_reported_with_what_it_rests_on(accidents, vehicles):
     dg = gap.diagnose(accidents, vehicles, n_boot=39, seed=0, power=False)
     assert dg.effect == "restitution_speed" and dg.credible_set() == ["restitution_speed"]
     assert 2 in dg.rests_on
+    # The two noise floors are named apart: the baseline's, and the one with the named effect.
+    summary = dg.summary()
+    assert f"the baseline's own noise floor of {dg.baseline_floor_m:.2f} m" in summary
+    assert f"noise floor with restitution_speed {dg.noise_floor_m:.2f} m" in summary
+    assert round(dg.baseline_floor_m, 2) != round(dg.noise_floor_m, 2)

@@ -218,6 +218,15 @@ def test_every_page_has_its_notebooks_title(served_report, tmp_path):
         assert page.title == link_text and page.title.startswith(href[:2] + " · "), (href, page.title)
 
 
+def test_the_campaign_claims_say_what_is_covered_and_of_how_many_runs(served_report):
+    out, _ = served_report
+    rows = json.loads((out / "claims" / "08_withheld_effect_check.json").read_text())["rows"]
+    measured = rows[0]["measured"]
+    assert re.search(r"\d+ blind runs: false alarms [\d.]+% of \d+ null tables", measured), measured
+    assert re.search(r"credible set held the withheld effect in \d+% of \d+ runs", measured), measured
+    assert re.search(r"false alarms \d+/\d+, flagged \d+, misfit alarm \d+%", rows[1]["measured"])
+
+
 def test_index_figures_are_shown_readable_with_their_titles_as_captions(served_report, tmp_path):
     out, base = served_report
     index, _ = pages_of(base, tmp_path)
