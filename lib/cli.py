@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import warnings
 from pathlib import Path
@@ -26,6 +25,7 @@ from lib.case import (
 from lib.data import (
     DataError,
     DataWarning,
+    jsonable,
     load_accidents,
     load_vehicles,
     refuse_overwrite,
@@ -43,26 +43,13 @@ from lib.workbook.stress import KEYS as STRESS_KEYS
 from lib.workbook.stress import run_stress
 
 
-def _jsonable(value):
-    """Plain JSON types; non-finite floats become null (never NaN in JSON)."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if hasattr(value, "tolist"):  # numpy scalars and arrays
-        return _jsonable(value.tolist())
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    return value
-
-
 def print_json(value):
-    print(json.dumps(_jsonable(value), indent=2, allow_nan=False))
+    print(json.dumps(jsonable(value), indent=2, allow_nan=False))
 
 
 def records(frame):
     """DataFrame rows as JSON-ready dicts."""
-    return [_jsonable(dict(row)) for row in frame.to_dict(orient="records")]
+    return [jsonable(dict(row)) for row in frame.to_dict(orient="records")]
 
 
 def _add_data(parser):

@@ -107,6 +107,19 @@ def write_atomic(path, text):
     os.replace(tmp, path)
 
 
+def jsonable(value):
+    """Plain JSON types: numpy scalars and arrays as Python values, non-finite floats as None."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if hasattr(value, "tolist"):  # numpy scalars and arrays
+        return jsonable(value.tolist())
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    return value
+
+
 @dataclass(frozen=True)
 class Column:
     """One column of a table and the rule its cells must obey."""

@@ -22,6 +22,7 @@ from lib.csvfiles import (  # noqa: F401  (re-exported: lib.data is where caller
     DataError,
     DataWarning,
     default_mode,
+    jsonable,
     normalised,
     parse_table,
     place,

@@ -16,7 +16,7 @@ from scipy.integrate import quad
 
 from lib import case as study
 from lib import data, inline
-from lib.accident import O_DX1, O_DX2, scenario, simulate_batch
+from lib.accident import O_DX1, O_DX2, scenario, simulate_accident, simulate_batch
 from lib.case import skid
 from lib.case.reconstruct import friction_from_speed, speed_from_friction
 from lib.data import DataError
@@ -123,7 +123,7 @@ def test_both_directions_are_inverse_under_every_convention(accidents, vehicles,
         )
         s = study.sample_inputs(acc, cars, 1, np.random.default_rng(0), NONE)
         cg = conv.braking_cg(s["braking_m"], cars[acc.striking_type].wheelbase_m)
-        k = [study.reconstruct._drag(conv, s[m]) for m in ("m1", "m2")]
+        k = [study.reconstruct.drag_factor_of(conv, s[m]) for m in ("m1", "m2")]
         back = speed_from_friction(s, res.tm.mu[:1], conv, cg, *k)
         assert float(back.speed_mps[0]) == pytest.approx(kmh_to_mps(acc.speed_kmh), rel=1e-9)
         assert float(back.e[0]) == pytest.approx(float(res.tm.e[0]), rel=1e-8, abs=1e-12)
@@ -214,7 +214,7 @@ def test_a_test_skid_on_the_same_road_at_the_same_speed_returns_that_speed(accid
     v0, mu = kmh_to_mps(acc.speed_kmh), float(forward.tm.mu[0])
     car = cars[acc.striking_type]
     a0 = float(skid.base_deceleration(mu, conv.grade))
-    k = float(study.reconstruct._drag(conv, car.mass_kg))
+    k = float(study.reconstruct.drag_factor_of(conv, car.mass_kg))
     # The test car from the accident's speed: its marks, read by the same convention.
     d_cg = float(skid.stop_distance(skid.lock_speed(v0, a0, conv.buildup_s), a0, k))
     marks = d_cg + car.wheelbase_m if conv.braking_distance == "marks" else d_cg
@@ -431,6 +431,19 @@ def test_the_trajectory_of_the_tm_point_ends_on_the_observed_rests(accidents, ca
     assert corners[:, 0].min() == pytest.approx(1.0 - 0.85) and corners[:, 1].max() == pytest.approx(
         2.0 + 1.94
     )
+
+
+def test_an_offset_turned_struck_car_is_drawn_where_the_impact_finds_it(cars):
+    # The struck car stands still until the impact: before it, it is drawn at its impact pose,
+    # lateral offset and heading included (not on the lane's axis).
+    sim = simulate_accident(
+        cars["sedan"], cars["wagon"], scenario(8.0, 6.0, 0.2, 0.2, offset_m=0.5, heading_struck_rad=0.2)
+    )
+    assert sim.ok
+    traj = study.from_simulation(sim, cars["sedan"], cars["wagon"], 6.0, 1.0, 1.0)
+    onset, impact = traj.poses[("struck", "braking onset")], traj.poses[("struck", "impact")]
+    assert onset == impact and abs(impact[2] - 0.2) < 1e-9 and abs(impact[1]) > 0.1
+    assert tuple(traj.paths["struck"][0]) == onset
 
 
 def test_an_impossible_restitution_is_drawn_at_its_bound_and_said(accidents, cars):

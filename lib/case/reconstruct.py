@@ -72,7 +72,7 @@ class Kinematics:
         }
 
 
-def _drag(conventions, mass_kg):
+def drag_factor_of(conventions, mass_kg):
     """``k`` of each sample's drag deceleration ``k v**2`` (0 without drag). [1/m]"""
     if not conventions.drag:
         return np.zeros_like(np.asarray(mass_kg, dtype=float))
@@ -492,7 +492,7 @@ def reconstruct_case(
     car1 = cars[accident.striking_type]
     s = sample_inputs(accident, cars, samples, rng, uncertainty)
     braking_cg = conventions.braking_cg(s["braking_m"], car1.wheelbase_m)
-    k1, k2 = _drag(conventions, s["m1"]), _drag(conventions, s["m2"])
+    k1, k2 = drag_factor_of(conventions, s["m1"]), drag_factor_of(conventions, s["m2"])
     named = {
         "braking distance": s["braking_m"],
         "striking post-impact distance": s["d1"],
@@ -519,7 +519,7 @@ def reconstruct_case(
             conventions,
             uncertainty,
             car1.wheelbase_m,
-            _drag(conventions, car1.mass_kg),
+            drag_factor_of(conventions, car1.mass_kg),
         )
         tm = speed_from_friction(s, mu, conventions, braking_cg, k1, k2)
         named = {**(extra or {"friction": mu}), **named}
@@ -548,7 +548,13 @@ def reconstruct_case(
             shares[key] = first_order_indices(named, values)
         tornado = _tornado(named, tm.outputs()["impact_speed_kmh"])
     point = _point(
-        accident, cars, direction, evidence, conventions, car1.wheelbase_m, lambda m: _drag(conventions, m)
+        accident,
+        cars,
+        direction,
+        evidence,
+        conventions,
+        car1.wheelbase_m,
+        lambda m: drag_factor_of(conventions, m),
     )
     result = CaseResult(
         accident=accident,

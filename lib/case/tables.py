@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from lib.case import skid
 from lib.case.inputs import Conventions, accident_from_table
-from lib.case.reconstruct import friction_from_speed, reconstruct_case
+from lib.case.reconstruct import drag_factor_of, friction_from_speed, reconstruct_case
 from lib.data import masses_kg
-from lib.ranges import CASE_INPUTS
 from lib.units import kmh_to_mps, mps_to_kmh
 from lib.vehicle import vehicles_from_table
 
@@ -49,12 +47,7 @@ def conventions_table(accidents, vehicles, variants=None):
     wheelbase = np.array([cars[a.striking_type].wheelbase_m for a in cases])
     frames = []
     for label, conv in variants.items():
-        k = [
-            skid.drag_factor(m, CASE_INPUTS["air_density"].value, CASE_INPUTS["drag_area"].value)
-            if conv.drag
-            else np.zeros_like(m)
-            for m in (m1, m2)
-        ]
+        k = [drag_factor_of(conv, m) for m in (m1, m2)]
         kin = friction_from_speed(s, conv, conv.braking_cg(s["braking_m"], wheelbase), *k)
         frames.append(
             pd.DataFrame(

@@ -113,6 +113,9 @@ def from_simulation(sim, striking, struck, braking_m, observed_striking_m, obser
     struck_before = np.array([[x2, 0.0, 0.0]])
     if sim.ok:
         post1, post2 = _poses(sim.post_striking, n), _poses(sim.post_struck, n)
+        # The struck car stands where the impact finds it (with any lateral offset and heading).
+        poses[("struck", "braking onset")] = tuple(post2[0])
+        struck_before = post2[:1]
         poses[("striking", "impact")] = tuple(post1[0])
         poses[("struck", "impact")] = tuple(post2[0])
         poses[("striking", "rest")] = tuple(post1[-1])

@@ -34,7 +34,7 @@ from lib.gap.detect import ALPHA
 from lib.gap.diagnosis import diagnose
 from lib.gap.fitting import fit_nested
 from lib.gap.posterior import expected_calibration_error
-from lib.gap.rates import logistic_points, paired_ratio, wilson
+from lib.gap.rates import logistic_points, paired_ratio, share, wilson
 from lib.gap.synth import Truth, table_from_truth
 from lib.parallel import run_parallel
 from lib.ranges import CAMPAIGN_DRAWS
@@ -258,17 +258,6 @@ def run_campaign(
     return out
 
 
-def outcome(row):
-    """What a run concluded: ``none`` or an effect (the point answer)."""
-    return row["diagnosed"]
-
-
-def _rate(mask):
-    """Share, count, runs and Wilson interval of a boolean selection."""
-    mask = np.asarray(mask, bool)
-    return float(mask.mean()) if mask.size else np.nan, wilson(int(mask.sum()), int(mask.size))
-
-
 def pit_histogram(pit, bins=PIT_BINS):
     """Counts of the truth's posterior ranks (PIT) in equal bins, and a chi-square p of uniformity."""
     pit = np.asarray(pit, float)
@@ -298,7 +287,7 @@ def summarize(results):
         ``results`` (the runs with outcomes).
     """
     r = results.copy()
-    r["outcome"] = r.apply(outcome, axis=1)
+    r["outcome"] = r["diagnosed"]  # the point answer: none or an effect
     menu = list(effects.MENU)
     labels = ["none", *menu]
     truths = ["none", *menu, *effects.OUTSIDE_MENU]
@@ -361,7 +350,7 @@ def summarize(results):
     named_right = eff[eff["right"]]
     gap_ratio = (eff["gap_true_effect_m"] / eff["floor_true_effect_m"]).median()
     null_gap_ratio = (null_normal["gap_before_m"] / null_normal["baseline_floor_m"]).median()
-    coverage, coverage_interval = _rate(in_menu["truth_in_set"].astype(bool))
+    coverage, _, _, coverage_interval = share(in_menu["truth_in_set"])
     covered_all = (eff["true_low"] <= eff["true_magnitude"]) & (eff["true_magnitude"] <= eff["true_high"])
     null_size = null["set_size"].mean() if len(null) else np.nan
     metrics = {

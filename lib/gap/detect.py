@@ -26,10 +26,9 @@ from lib.gap import effects
 from lib.gap.design import design_from_table
 from lib.gap.fitting import Fit, fit, fit_box, fit_nested, null_magnitude
 from lib.gap.likelihood import loglik, loglik_and_grad
-from lib.gap.posterior import model_posterior
-from lib.gap.synth import Truth, design_from_accidents, simulate_table
+from lib.gap.posterior import model_posterior, pick
+from lib.gap.synth import design_from_accidents, simulate_table, truth_of
 from lib.parallel import run_parallel
-from lib.ranges import BASE
 
 ALPHA = 0.05
 TEST_TOLERANCE = math.inf
@@ -237,10 +236,8 @@ class Track:
         return critical_value(self.values, alpha) if self.complete else float("nan")
 
 
-TRACKS = ("detection", "misfit")
 ROBUST_TABLES = 19
 """The robust likelihood's tests are drawn on the first 19 null tables only (a Monte Carlo test at 5 %)."""
-"""The bank's tests: the detection (the menu's summed Bayes factors) and the baseline's misfit."""
 
 
 @dataclass(frozen=True)
@@ -310,11 +307,19 @@ def table_statistics(design, start, outliers=None):
     stats = {"detection": post.statistic, "misfit": -base.loglik}
     robust_log_bf = None
     if outliers is not None:
-        robust = fit(design, start=base.params, outliers=outliers)
-        robust_post = model_posterior(design, robust.params, outliers=outliers, tolerance=TEST_TOLERANCE)
-        stats.update({"robust_detection": robust_post.statistic, "robust_misfit": -robust.loglik})
-        robust_log_bf = robust_post.log_bf
+        robust_stats, robust_log_bf = _robust_statistics(design, base.params, outliers)
+        stats.update(robust_stats)
     return stats, post.log_bf, robust_log_bf
+
+
+def _robust_statistics(design, start, outliers):
+    """The robust tests' statistics (``robust_detection``, ``robust_misfit``) and log Bayes factors.
+
+    ``start`` is the plain baseline's fit on ``design``, where the robust fit starts.
+    """
+    robust = fit(design, start=start, outliers=outliers)
+    robust_post = model_posterior(design, robust.params, outliers=outliers, tolerance=TEST_TOLERANCE)
+    return {"robust_detection": robust_post.statistic, "robust_misfit": -robust.loglik}, robust_post.log_bf
 
 
 def null_table_statistics(args):
@@ -326,16 +331,18 @@ def null_table_statistics(args):
     """
     accidents, vehicles, base_params, seed_seq, outliers = args
     rng = np.random.default_rng(seed_seq)
-    truth = Truth(**{k: getattr(base_params, k) for k in BASE})  # braking distances recorded with noise too
+    truth = truth_of(base_params, effect="none", magnitude=0.0)  # braking distances recorded with noise too
     table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
     design = design_from_table(table, vehicles)
     stats, log_bf, _ = table_statistics(design, base_params)
     robust_log_bf = None
     if outliers is not None:
-        robust_stats, _, robust_log_bf = table_statistics(
-            outliers.contaminate(design, rng), base_params, outliers
-        )
-        stats.update({k: v for k, v in robust_stats.items() if k.startswith("robust_")})
+        # The robust tests need only the plain baseline's fit on the contaminated table (their
+        # start), not its posterior.
+        contaminated = outliers.contaminate(design, rng)
+        start = fit(contaminated, start=base_params).params
+        robust_stats, robust_log_bf = _robust_statistics(contaminated, start, outliers)
+        stats.update(robust_stats)
     return stats, log_bf, robust_log_bf
 
 
@@ -426,7 +433,7 @@ def verdict(misfit_rejected, effect, effect_misfit_rejected):
 def _effect_null_loglik(args):
     accidents, vehicles, params, seed_seq, outliers = args
     rng = np.random.default_rng(seed_seq)
-    truth = Truth(**{k: getattr(params, k) for k in BASE}, effect=params.effect, magnitude=params.magnitude)
+    truth = truth_of(params)
     table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
     d = design_from_table(table, vehicles)
     if outliers is not None:
@@ -469,5 +476,4 @@ def decide(posterior, p_value, alpha=ALPHA):
     """
     if not p_value <= alpha:
         return "none"
-    best = posterior.best_effect()
-    return best if posterior.probabilities[best] >= posterior.probabilities["none"] else "none"
+    return pick(posterior.probabilities)

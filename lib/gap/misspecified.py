@@ -14,7 +14,7 @@ import pandas as pd
 
 from lib.gap import effects
 from lib.gap.campaign import BASE_RANGES, RunSpec, prior_none_of, run_one
-from lib.gap.rates import wilson
+from lib.gap.rates import share
 from lib.gap.synth import MISSPECIFICATIONS, Truth, at_edges
 from lib.parallel import run_parallel
 from lib.targets import TARGETS
@@ -80,12 +80,6 @@ def run_misspecified(
     return out
 
 
-def _share(mask):
-    mask = np.asarray(mask, bool)
-    k, m = int(mask.sum()), int(mask.size)
-    return (k / m if m else float("nan")), k, m, wilson(k, m)
-
-
 def summarize_misspecified(results):
     """One row per nuisance model: false alarms, coverage and the misfit alarm, with intervals.
 
@@ -106,11 +100,11 @@ def summarize_misspecified(results):
         null = part[part["true_effect"] == "none"]
         menu = part[part["true_effect"] != "none"]
         alarm = (null["diagnosed"] != "none").to_numpy()
-        fa, fa_k, n_null, fa_ci = _share(alarm)
+        fa, fa_k, n_null, fa_ci = share(alarm)
         flagged = int(np.sum(alarm & null["misfit_rejected"].to_numpy(bool)))
-        misfit, _, _, misfit_ci = _share(part["misfit_rejected"])
-        misfit_null, _, _, _ = _share(null["misfit_rejected"])
-        cover, _, n_cover, cover_ci = _share(part["truth_in_set"].astype(bool))
+        misfit, _, _, misfit_ci = share(part["misfit_rejected"])
+        misfit_null, _, _, _ = share(null["misfit_rejected"])
+        cover, _, n_cover, cover_ci = share(part["truth_in_set"].astype(bool))
         row = {
             "misspecify": model,
             "runs": int(len(part)),
@@ -132,8 +126,8 @@ def summarize_misspecified(results):
         }
         if "robust_diagnosed" in part:
             robust_alarm = (null["robust_diagnosed"] != "none").to_numpy()
-            rfa, rfa_k, _, rfa_ci = _share(robust_alarm)
-            rcover, _, _, _ = _share(part["robust_truth_in_set"].astype(bool))
+            rfa, rfa_k, _, rfa_ci = share(robust_alarm)
+            rcover, _, _, _ = share(part["robust_truth_in_set"].astype(bool))
             row.update(
                 robust_false_alarms=rfa,
                 robust_false_alarms_k=rfa_k,

@@ -153,11 +153,7 @@ def model_posterior(design, start, menu=None, prior_none=None, fixed=None, outli
     prior = prior_shares(menu, prior_none)
     extra = {} if tolerance is None else {"tolerance": tolerance}
     ev = menu_evidence(design, start, menu, fixed, outliers=outliers, **extra)
-    log_post = {k: math.log(prior[k]) + ev[k].log_bf for k in prior}
-    top = max(log_post.values())
-    weights = {k: math.exp(v - top) for k, v in log_post.items()}
-    total = sum(weights.values())
-    return ModelPosterior({k: w / total for k, w in weights.items()}, prior, ev)
+    return ModelPosterior(posterior_from_log_bf({k: ev[k].log_bf for k in prior}, prior), prior, ev)
 
 
 def posterior_from_log_bf(log_bf, prior):
@@ -167,6 +163,13 @@ def posterior_from_log_bf(log_bf, prior):
     w = {k: math.exp(v - top) for k, v in log_post.items()}
     total = sum(w.values())
     return {k: v / total for k, v in w.items()}
+
+
+def pick(probabilities):
+    """The decision rule's choice once the detection fired: the most probable menu effect, if it is
+    at least as probable as ``none``, else ``none``."""
+    best = max((k for k in probabilities if k != "none"), key=probabilities.get)
+    return best if probabilities[best] >= probabilities["none"] else "none"
 
 
 def indistinguishable(probabilities, named, ratio=3.0):

@@ -34,11 +34,10 @@ from lib.gap import effects
 from lib.gap.design import design_from_table
 from lib.gap.detect import TEST_TOLERANCE, lrt
 from lib.gap.fitting import fit, fit_nested
-from lib.gap.posterior import model_posterior, posterior_from_log_bf
+from lib.gap.posterior import model_posterior, pick, posterior_from_log_bf
 from lib.gap.rates import logistic_points, wilson
-from lib.gap.synth import Truth, design_from_accidents, simulate_table
+from lib.gap.synth import design_from_accidents, simulate_table, truth_of
 from lib.parallel import run_parallel
-from lib.ranges import BASE
 
 N_POWER = 4
 """Tables per effect at the top of its range, and as many spread over it."""
@@ -51,7 +50,7 @@ def _effect_table(args):
     """One synthetic table with ``effect`` at ``magnitude``: its log Bayes factors and ``LR``."""
     accidents, vehicles, base_params, effect, magnitude, seed_seq = args
     rng = np.random.default_rng(seed_seq)
-    truth = Truth(**{k: getattr(base_params, k) for k in BASE}, effect=effect, magnitude=float(magnitude))
+    truth = truth_of(base_params, effect=effect, magnitude=float(magnitude))
     table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
     d = design_from_table(table, vehicles)
     base = fit(d, start=base_params)
@@ -64,9 +63,7 @@ def named(log_bf, statistic, critical, prior):
     """The effect a table names under the decision rule, given the design's critical value."""
     if not statistic > critical:
         return "none"
-    p = posterior_from_log_bf(log_bf, prior)
-    best = max((k for k in p if k != "none"), key=p.get)
-    return best if p[best] >= p["none"] else "none"
+    return pick(posterior_from_log_bf(log_bf, prior))
 
 
 def accidents_for(level, lr_top, excess, critical, n_design):

@@ -13,6 +13,13 @@ from scipy.optimize import minimize
 from lib.case.validate import wilson  # noqa: F401  (re-exported: the one Wilson interval)
 
 
+def share(mask):
+    """Share, count, size and Wilson interval of a boolean selection: ``(p, k, n, (low, high))``."""
+    mask = np.asarray(mask, bool)
+    k, n = int(mask.sum()), int(mask.size)
+    return (k / n if n else float("nan")), k, n, wilson(k, n)
+
+
 def logistic_fit(x, y):
     """Coefficients ``(a, b)`` of ``P(y = 1) = 1 / (1 + exp(-(a + b x)))`` (lightly ridged), or None."""
     x = np.asarray(x, float)

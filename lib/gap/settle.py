@@ -27,9 +27,8 @@ from lib.gap.design import design_from_table
 from lib.gap.fitting import fit
 from lib.gap.posterior import model_posterior
 from lib.gap.rates import mean_interval
-from lib.gap.synth import Truth, design_from_accidents, simulate_table
+from lib.gap.synth import design_from_accidents, simulate_table, truth_of
 from lib.parallel import run_parallel
-from lib.ranges import BASE
 from lib.units import kmh_to_mps
 
 __all__ = ["MEASUREMENTS", "NOT_EVALUATED", "FRICTION_LOG_SD", "truth_of", "settle"]
@@ -48,15 +47,6 @@ NOT_EVALUATED = {
     "diagnosis",
 }
 """Measurements not estimated, and why."""
-
-
-def truth_of(params):
-    """The :class:`~lib.gap.synth.Truth` of a fitted model (its shared parameters, effect and magnitude)."""
-    return Truth(
-        **{k: float(getattr(params, k)) for k in BASE},
-        effect=params.effect,
-        magnitude=float(params.magnitude),
-    )
 
 
 def _variant(design, latents, measurement, rng):

@@ -40,7 +40,7 @@ from lib.data import (
 )
 from lib.gap import effects
 from lib.inline import lockup_friction, stop_friction
-from lib.ranges import SIGMA_BRAKING_M, START
+from lib.ranges import BASE, SIGMA_BRAKING_M, START
 from lib.units import kmh_to_mps
 from lib.vehicle import vehicles_from_table
 
@@ -62,6 +62,16 @@ class Truth:
 
     def median_mu(self, surface):
         return self.mu_icy if surface == "icy" else self.mu_snowy
+
+
+def truth_of(params, **changes):
+    """The :class:`Truth` of a fitted model (its shared parameters, effect, magnitude), with ``changes``."""
+    truth = Truth(
+        **{k: float(getattr(params, k)) for k in BASE},
+        effect=params.effect,
+        magnitude=float(params.magnitude),
+    )
+    return replace(truth, **changes) if changes else truth
 
 
 MISSPECIFICATIONS = {

@@ -21,7 +21,7 @@ import numpy as np
 from lib.gap.design import design_from_table
 from lib.gap.detect import ALPHA
 from lib.gap.fitting import fit
-from lib.gap.posterior import model_posterior
+from lib.gap.posterior import model_posterior, pick
 from lib.gap.synth import Truth, table_from_truth
 from lib.parallel import run_parallel
 from lib.ranges import CAMPAIGN_DRAWS
@@ -50,8 +50,7 @@ def oracle_decision(posterior, threshold):
     """The semi-oracle's point answer: the most probable effect when the statistic exceeds ``threshold``."""
     if not posterior.statistic > threshold:
         return "none"
-    best = posterior.best_effect()
-    return best if posterior.probabilities[best] >= posterior.probabilities["none"] else "none"
+    return pick(posterior.probabilities)
 
 
 def _null_statistic(args):

@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 
 from lib.accident import NO_IMPACT, O_T_IMPACT, OK, scenario, simulate_accident
 from lib.case import from_simulation
-from lib.data import ROOT, write_atomic
+from lib.data import ROOT, jsonable, write_atomic
 from lib.gap import effects
 from lib.tarm import cases_from_table
 from lib.traditional import traditional_table
@@ -189,7 +189,7 @@ def explore(case, cars, settings):
     )
 
 
-COLOURS = {"striking": "tab:red", "struck": "tab:green"}
+COLOURS = plots.CAR_COLOURS  # the case report's top view uses the same
 
 # The panel's layout, measured in JupyterLab 4 with ipywidgets 8 in Chromium at a 1280x720 window
 # (577 px viewport; with the file browser open a notebook output is 833 px wide, and 462 px lie
@@ -324,19 +324,6 @@ def figure_of(result, gap_text=None, figsize=None):
     return figure
 
 
-def _plain(value):
-    """JSON-ready: numpy scalars and arrays as Python values, non-finite floats as None."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if hasattr(value, "tolist"):
-        return _plain(value.tolist())
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
 def case_record(result, gap_text=None, notes=(), source=None):
     """The explorer's settings and what they give, as a JSON-ready dict for a case file.
 
@@ -357,7 +344,7 @@ def case_record(result, gap_text=None, notes=(), source=None):
         impact point [m], ``outcome`` (one line), ``notes``, ``source``, ``written``.
     """
     r1, r2 = result.residual_m
-    return _plain(
+    return jsonable(
         {
             "case": result.settings.case,
             "settings": asdict(result.settings),

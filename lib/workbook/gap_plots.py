@@ -16,7 +16,6 @@ __all__ = [
     "rest_errors",
     "null_distribution",
     "detection_curve",
-    "recovered_magnitudes",
     "gap_ratios",
     "posterior_bars",
     "reliability",
@@ -143,44 +142,6 @@ def detection_curve(ax, magnitudes, detected, right, name, m50=None, m90=None):
     ax.set_title(name, fontsize=9)
     ax.set_ylim(-0.2, 1.15)
     ax.set_xlabel("withheld magnitude")
-    ax.grid(alpha=0.3)
-    return ax
-
-
-def recovered_magnitudes(ax, named_right, effect_ids):
-    """Recovered against withheld magnitude (runs that named the right effect), with 90 % intervals.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    named_right : pandas.DataFrame
-        Campaign runs that named the right effect (``true_effect, true_magnitude,
-        magnitude, low, high``).
-    effect_ids : list of str
-
-    Returns
-    -------
-    matplotlib.axes.Axes
-    """
-    markers = "osd^v<>"
-    for k, eid in enumerate(effect_ids):
-        part = named_right[named_right["true_effect"] == eid]
-        if part.empty:
-            continue
-        span = max(part["true_magnitude"].max(), 1e-9)
-        ax.errorbar(
-            part["true_magnitude"] / span,
-            part["magnitude"] / span,
-            yerr=[(part["magnitude"] - part["low"]) / span, (part["high"] - part["magnitude"]) / span],
-            fmt=markers[k % len(markers)],
-            capsize=2,
-            ms=4,
-            label=eid,
-        )
-    ax.plot([0, 1.05], [0, 1.05], "k:", lw=1)
-    ax.set_xlabel("withheld magnitude (scaled to the largest run)")
-    ax.set_ylabel("recovered magnitude (same scale)")
-    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     return ax
 
