@@ -83,6 +83,7 @@ from lib.vehicle import (
     V_WIDTH,
     PhaseResult,
     integrate_phase,
+    kinetic_energy_kernel,
     phase_result,
     phase_vector,
 )
@@ -258,12 +259,6 @@ def momentum_residual(body1, body2, contact, res):
 
 
 @numba.njit(cache=True)
-def _kinetic_energy(veh, y):
-    """Kinetic energy of translation and yaw of a car in state ``y``. [J]"""
-    return 0.5 * veh[V_MASS] * (y[S_U] * y[S_U] + y[S_V] * y[S_V]) + 0.5 * veh[V_IZ] * y[S_R] * y[S_R]
-
-
-@numba.njit(cache=True)
 def accident_kernel(veh1, veh2, theta, out, rec_t, rec_y, rec_info):
     """Simulate one scenario (compiled); fills ``out`` (``O_*``).
 
@@ -289,7 +284,7 @@ def accident_kernel(veh1, veh2, theta, out, rec_t, rec_y, rec_info):
     if end != END_TARGET:
         out[O_STATUS] = NO_IMPACT if end == END_REST else PRE_FAILED
         out[O_DETAIL] = end
-        out[O_KE_END] = _kinetic_energy(veh1, y1)
+        out[O_KE_END] = kinetic_energy_kernel(veh1, y1)
         return
     # 2. Impact with the struck car at rest.
     body1 = np.empty(N_BODY)
@@ -350,7 +345,7 @@ def accident_kernel(veh1, veh2, theta, out, rec_t, rec_y, rec_info):
     out[O_WORK_POST1] = e1[S_WORK]
     out[O_WORK_POST2] = e2[S_WORK]
     out[O_STEPS] += n1 + n2
-    out[O_KE_END] = _kinetic_energy(veh1, e1) + _kinetic_energy(veh2, e2)
+    out[O_KE_END] = kinetic_energy_kernel(veh1, e1) + kinetic_energy_kernel(veh2, e2)
     if end1 != END_REST or end2 != END_REST:
         out[O_STATUS] = POST_FAILED
         out[O_DETAIL] = end1 if end1 != END_REST else end2

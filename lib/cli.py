@@ -320,6 +320,7 @@ def cmd_html(args):
 
     path = resolve_path(args.notebook)
     out = Path(args.out) if args.out else path.with_suffix(".html")
+    refuse_overwrite([out], args.force)
     try:
         nb = nbformat.read(str(path), as_version=4)
     except FileNotFoundError:
@@ -467,6 +468,7 @@ def build_parser():
     p = sub.add_parser("html", help="an executed notebook as the report's HTML page (opens offline)")
     p.add_argument("notebook", help="executed notebook (.ipynb)")
     p.add_argument("--out", default=None, help="page to write (default: beside the notebook, .html)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing page")
     p.set_defaults(func=cmd_html)
 
     p = sub.add_parser("refresh", help="re-execute notebooks in place with stored parameters (text outputs)")

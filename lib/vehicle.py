@@ -396,6 +396,12 @@ def rest_tail(y, f):
 
 
 @numba.njit(cache=True)
+def kinetic_energy_kernel(p, y):
+    """Kinetic energy of translation and yaw of a car (``V_*``) in state ``y`` (``S_*``). [J]"""
+    return 0.5 * p[V_MASS] * (y[S_U] * y[S_U] + y[S_V] * y[S_V]) + 0.5 * p[V_IZ] * y[S_R] * y[S_R]
+
+
+@numba.njit(cache=True)
 def come_to_rest(p, y, f, tail, turn):
     """Move state ``y`` by the closed-form tail (:func:`rest_tail`) and stop it there.
 
@@ -404,7 +410,7 @@ def come_to_rest(p, y, f, tail, turn):
     y[S_X] += f[S_X] * tail
     y[S_Y] += f[S_Y] * tail
     y[S_PSI] += turn
-    y[S_WORK] -= 0.5 * p[V_MASS] * (y[S_U] * y[S_U] + y[S_V] * y[S_V]) + 0.5 * p[V_IZ] * y[S_R] * y[S_R]
+    y[S_WORK] -= kinetic_energy_kernel(p, y)
     y[S_U] = 0.0
     y[S_V] = 0.0
     y[S_R] = 0.0

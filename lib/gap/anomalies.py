@@ -82,12 +82,20 @@ def _recorded(distance):
     return np.maximum(np.round(distance / DISTANCE_STEP_M) * DISTANCE_STEP_M, 0.0)
 
 
-def leave_one_out_p_values(design, base, seed=0, draws=N_DRAWS):
-    """:func:`predictive_p_values` with the baseline refitted without each accident in turn."""
+def leave_one_out_p_values(design, base, seed=0, draws=N_DRAWS, fold_params=()):
+    """:func:`predictive_p_values` with the baseline refitted without each accident in turn.
+
+    ``fold_params`` (:attr:`lib.gap.crossval.CrossValidation.fold_params` of the baseline) gives
+    those refits when cross-validation already made them (leave-one-out folds from the same
+    start): they are not repeated.
+    """
+    known = {int(test[0]): params for test, params in fold_params if len(test) == 1}
     out = np.empty(design.n)
     for i in range(design.n):
-        rest = design.take(np.setdiff1d(np.arange(design.n), [i]))
-        params = fit(rest, start=base.params).params
+        params = known.get(i)
+        if params is None:
+            rest = design.take(np.setdiff1d(np.arange(design.n), [i]))
+            params = fit(rest, start=base.params).params
         out[i] = predictive_p_values(design.take([i]), params, seed=seed + i, draws=draws)[0]
     return out
 
@@ -173,7 +181,7 @@ def friction_percentile(mu, median, tau):
     return float(norm.cdf((math.log(mu) - math.log(median)) / tau)) if mu > 0 else float("nan")
 
 
-def anomalies(design, base, seed=0, draws=N_DRAWS, level=ANOMALY_P):
+def anomalies(design, base, seed=0, draws=N_DRAWS, level=ANOMALY_P, fold_params=()):
     """Every accident's left-out predictive check; what would reconcile the anomalous ones.
 
     Parameters
@@ -181,12 +189,15 @@ def anomalies(design, base, seed=0, draws=N_DRAWS, level=ANOMALY_P):
     design : Design
     base : Fit
         The fitted baseline on the whole design.
+    fold_params : tuple, optional
+        The baseline's leave-one-out refits, when cross-validation made them from ``base``
+        (:attr:`lib.gap.crossval.CrossValidation.fold_params`).
 
     Returns
     -------
     list of Anomaly
     """
-    p_values = leave_one_out_p_values(design, base, seed, draws)
+    p_values = leave_one_out_p_values(design, base, seed, draws, fold_params)
     p = base.params
     sigma = max(p.sigma_d, DISTANCE_STEP_M)
     out = []

@@ -34,6 +34,7 @@ class CrossValidation:
     effect: str
     log_score: np.ndarray  # per accident [nats]
     predictions: pd.DataFrame  # per accident (lib.gap.likelihood.predict)
+    fold_params: tuple = ()  # (accidents left out, Params fitted on the rest), per fold
 
     @property
     def score(self):
@@ -42,8 +43,7 @@ class CrossValidation:
 
     def gap_m(self):
         """RMS over accidents of the rest-position error (both cars). [m]"""
-        p = self.predictions
-        return float(np.sqrt(np.mean(p["d1_err"] ** 2 + p["d2_err"] ** 2)))
+        return rest_rms_m(self.predictions)
 
     def floor_m(self):
         """The gap expected if this model were true: RMS of the predictive sds. [m]"""
@@ -62,15 +62,20 @@ def cross_validate(design, full, max_folds=MAX_FOLDS):
     CrossValidation
     """
     scores = np.empty(design.n)
-    parts = []
+    parts, fold_params = [], []
     for test in folds(design.n, max_folds):
         train = design.take(np.setdiff1d(np.arange(design.n), test))
         params = fit(train, full.params.effect, start=full.params).params
         held = design.take(test)
         scores[test] = loglik(params, held)
         parts.append(predict(params, held).assign(_order=test))
-    pred = pd.concat(parts).sort_values("_order").drop(columns="_order").reset_index(drop=True)
-    return CrossValidation(full.params.effect, scores, pred)
+        fold_params.append((test, params))
+    return CrossValidation(full.params.effect, scores, _ordered(parts), tuple(fold_params))
+
+
+def rest_rms_m(predictions):
+    """RMS over accidents of the rest-position error of both cars, from predictions' errors. [m]"""
+    return float(np.sqrt(np.mean(predictions["d1_err"] ** 2 + predictions["d2_err"] ** 2)))
 
 
 def share_removed(gap_before_m, gap_after_m):
@@ -107,13 +112,11 @@ class NestedCrossValidation:
 
     def gap_m(self):
         """RMS rest-position error of the chosen models' predictions. [m]"""
-        p = self.predictions
-        return float(np.sqrt(np.mean(p["d1_err"] ** 2 + p["d2_err"] ** 2)))
+        return rest_rms_m(self.predictions)
 
     def averaged_gap_m(self):
         """RMS rest-position error of the model-averaged predictions. [m]"""
-        p = self.averaged
-        return float(np.sqrt(np.mean(p["d1_err"] ** 2 + p["d2_err"] ** 2)))
+        return rest_rms_m(self.averaged)
 
 
 def _fold(args):
@@ -139,7 +142,7 @@ def _fold(args):
         post = model_posterior(
             train, fold_fit["none"], menu=[k for k in models if k != "none"], prior_none=prior_none
         )
-    return scores, preds, post
+    return scores, preds, post, fold_fit
 
 
 def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MAX_FOLDS, n_jobs=1):
@@ -172,11 +175,13 @@ def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MA
     )
     scores = {k: np.empty(design.n) for k in models}
     parts = {k: [] for k in models}
+    fold_params = {k: [] for k in models}
     chosen, fold_probs, fold_stats, picked, mixed = [], [], [], [], []
-    for test, (fold_scores, preds, post) in zip(groups, results, strict=True):
+    for test, (fold_scores, preds, post, fold_fit) in zip(groups, results, strict=True):
         for k in models:
             scores[k][test] = fold_scores[k]
             parts[k].append(preds[k].assign(_order=test))
+            fold_params[k].append((test, fold_fit[k]))
         if nested:
             best = max(post.probabilities, key=post.probabilities.get)
             for _ in test:
@@ -185,7 +190,7 @@ def cross_validate_menu(design, fits, prior_none=None, nested=True, max_folds=MA
                 fold_stats.append(post.statistic)
             picked.append(preds[best].assign(_order=test))
             mixed.append(_average(preds, post.probabilities).assign(_order=test))
-    cv = {k: CrossValidation(k, scores[k], _ordered(parts[k])) for k in models}
+    cv = {k: CrossValidation(k, scores[k], _ordered(parts[k]), tuple(fold_params[k])) for k in models}
     if not nested:
         return cv, None
     order = np.concatenate(groups)

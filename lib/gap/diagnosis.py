@@ -425,7 +425,9 @@ def diagnose(
         misfit_p=misfit_p,
         effect_misfit_p=effect_misfit_p,
         verdict=verdict(misfit_p <= ALPHA, effect, effect_misfit_rejected),
-        anomalies=anomalies(design, base, seed=seed) if check_cases else None,
+        anomalies=anomalies(design, base, seed=seed, fold_params=cv["none"].fold_params)
+        if check_cases
+        else None,
         robust=robust_answer,
         bank=bank,
     )

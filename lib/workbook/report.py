@@ -208,6 +208,7 @@ def export_html(nb, html_path, title=None):
     ----------
     nb : nbformat.NotebookNode
     html_path : str or Path
+        Written atomically (a temporary file beside it, then renamed).
     title : str, optional
         The page's title; default the notebook's first heading (:func:`title_of`).
     """
@@ -221,7 +222,7 @@ def export_html(nb, html_path, title=None):
     )
     title = title or title_of(nb, html_path.stem)
     body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
-    html_path.write_text(body, encoding="utf-8")
+    write_atomic(html_path, body)  # never half a page
 
 
 def case_page(params, out):
@@ -265,9 +266,7 @@ def case_page(params, out):
                 f"{out}: not written: the case report failed in cell {exc.cell_index}: {exc.ename}: "
                 f"{exc.evalue.splitlines()[0] if exc.evalue else ''}"
             ) from None
-        page = Path(folder) / "page.html"
-        export_html(nb, page)
-        write_atomic(out, page.read_text(encoding="utf-8"))
+        export_html(nb, out)
     return out
 
 

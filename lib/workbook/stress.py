@@ -126,17 +126,11 @@ def draw(n, seed, cars):
 
 
 def simulate(pairs, thetas, cars):
-    """Every drawn accident through the compiled batch path, one batch per car pair (``O_*`` rows)."""
-    outs = np.empty((thetas.shape[0], 0))
-    keys = np.array([f"{a}/{b}" for a, b in pairs])
-    for key in sorted(set(keys)):
-        striking, struck = key.split("/")
-        rows = np.flatnonzero(keys == key)
-        batch = simulate_batch(cars[striking].vector(), cars[struck].vector(), thetas[rows])
-        if outs.shape[1] == 0:
-            outs = np.full((thetas.shape[0], batch.shape[1]), np.nan)
-        outs[rows] = batch
-    return outs
+    """Every drawn accident through the compiled batch path, each with its car pair (``O_*`` rows)."""
+    vectors = {body: car.vector() for body, car in cars.items()}
+    striking = np.array([vectors[a] for a, _ in pairs])
+    struck = np.array([vectors[b] for _, b in pairs])
+    return simulate_batch(striking, struck, thetas)
 
 
 def summarize(pairs, thetas, outs, cars, seconds):

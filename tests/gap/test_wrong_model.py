@@ -80,6 +80,18 @@ def test_predictive_checks_are_p_values_and_a_null_table_has_few_anomalies(null_
     assert all(a.reconciled_by == () for a in items if not a.anomalous)
 
 
+def test_the_checks_reuse_the_cross_validation_refits(null_design):
+    # The left-out checks take the baseline refitted without each accident from cross-validation
+    # (same training set, same start): the p-values equal a fresh refit's exactly.
+    base = gap.fit(null_design)
+    cv = gap.cross_validate(null_design, base)
+    fresh = gap.anomalies.leave_one_out_p_values(null_design, base, seed=3, draws=200)
+    reused = gap.anomalies.leave_one_out_p_values(
+        null_design, base, seed=3, draws=200, fold_params=cv.fold_params
+    )
+    assert len(cv.fold_params) == null_design.n and np.array_equal(fresh, reused)
+
+
 # --- the robust likelihood ----------------------------------------------------------------------
 
 

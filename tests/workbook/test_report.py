@@ -157,6 +157,19 @@ def test_cli_html_exports_an_executed_notebook(tmp_path, out):
     assert re.search(r"<title>01 [^<]+</title>", page.read_text())
 
 
+def test_cli_html_never_overwrites_a_page_unless_forced(tmp_path):
+    nb = tmp_path / "01_data.ipynb"
+    nb.write_text((ROOT / "notebooks" / "01_data.ipynb").read_text())
+    page = tmp_path / "01_data.html"
+    page.write_text("the page of an earlier run")
+    proc = run_cli("html", str(nb))
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"error: {page}: exists; not overwritten (use --force)"
+    assert page.read_text() == "the page of an earlier run"
+    proc = run_cli("html", str(nb), "--force")
+    assert proc.returncode == 0 and "<title>01 " in page.read_text()
+
+
 def test_cli_html_bad_input_exits_2_with_one_line(tmp_path):
     bad = tmp_path / "x.ipynb"
     bad.write_text("not json")
