@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import warnings
 from pathlib import Path
@@ -26,6 +25,7 @@ from lib.case import (
 from lib.data import (
     DataError,
     DataWarning,
+    jsonable,
     load_accidents,
     load_vehicles,
     refuse_overwrite,
@@ -43,26 +43,13 @@ from lib.workbook.stress import KEYS as STRESS_KEYS
 from lib.workbook.stress import run_stress
 
 
-def _jsonable(value):
-    """Plain JSON types; non-finite floats become null (never NaN in JSON)."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if hasattr(value, "tolist"):  # numpy scalars and arrays
-        return _jsonable(value.tolist())
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    return value
-
-
 def print_json(value):
-    print(json.dumps(_jsonable(value), indent=2, allow_nan=False))
+    print(json.dumps(jsonable(value), indent=2, allow_nan=False))
 
 
 def records(frame):
     """DataFrame rows as JSON-ready dicts."""
-    return [_jsonable(dict(row)) for row in frame.to_dict(orient="records")]
+    return [jsonable(dict(row)) for row in frame.to_dict(orient="records")]
 
 
 def _add_data(parser):
@@ -333,6 +320,7 @@ def cmd_html(args):
 
     path = resolve_path(args.notebook)
     out = Path(args.out) if args.out else path.with_suffix(".html")
+    refuse_overwrite([out], args.force)
     try:
         nb = nbformat.read(str(path), as_version=4)
     except FileNotFoundError:
@@ -480,6 +468,7 @@ def build_parser():
     p = sub.add_parser("html", help="an executed notebook as the report's HTML page (opens offline)")
     p.add_argument("notebook", help="executed notebook (.ipynb)")
     p.add_argument("--out", default=None, help="page to write (default: beside the notebook, .html)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing page")
     p.set_defaults(func=cmd_html)
 
     p = sub.add_parser("refresh", help="re-execute notebooks in place with stored parameters (text outputs)")
