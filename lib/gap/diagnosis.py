@@ -121,6 +121,7 @@ def calibrate(accidents, vehicles, detection, n_boot, seed, n_jobs=1, stop_early
         stop_early=stop_early,
         progress=progress,
         outliers=detection.outliers,
+        robust_base=detection.robust_base,
     )
     return Calibration(bank, observed, n_boot)
 

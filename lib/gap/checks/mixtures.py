@@ -84,7 +84,8 @@ def partial_effect(design, base, effect, fractions=FRACTIONS):
     low = float(grid[np.searchsorted(cdf, 0.05)])
     high = float(grid[min(np.searchsorted(cdf, 0.95), grid.size - 1)])
     # Per accident: the probability that the effect acted there, averaged over the share's posterior
-    # (each node at its magnitude's posterior median, the shared parameters refitted there).
+    # (each node at its magnitude's posterior median, the shared parameters refitted there under the
+    # mixture's own likelihood at that share, not with the effect in every accident).
     acted = np.zeros(design.n)
     for f, weight in zip(grid, p, strict=True):
         if f == 0.0 or weight < 1e-6:
@@ -95,6 +96,7 @@ def partial_effect(design, base, effect, fractions=FRACTIONS):
             effect,
             start=replace(base.params, effect=effect, magnitude=magnitude),
             fixed_magnitude=magnitude,
+            fraction=None if f >= 1.0 else f,
         ).params
         acted += weight * acted_probability(min(f, 1.0 - 1e-9), params, design)
     return Partial(

@@ -78,7 +78,9 @@ def fit_box(design, effect, x, kind="plausible", fixed_magnitude=None):
     return box
 
 
-def fit(design, effect="none", start=None, kind="plausible", fixed_magnitude=None, outliers=None):
+def fit(
+    design, effect="none", start=None, kind="plausible", fixed_magnitude=None, outliers=None, fraction=None
+):
     """Maximum-likelihood calibration of the shared parameters (and the effect's magnitude).
 
     Parameters
@@ -96,6 +98,9 @@ def fit(design, effect="none", start=None, kind="plausible", fixed_magnitude=Non
         Hold the magnitude (profile likelihood).
     outliers : lib.gap.model.likelihood.Outliers, optional
         Fit the robust likelihood (an outlier component per accident).
+    fraction : float, optional
+        Fit the mixture: each accident has ``effect`` with this probability (0 < fraction < 1), the
+        baseline otherwise (:mod:`lib.gap.checks.mixtures`).
 
     Returns
     -------
@@ -114,11 +119,20 @@ def fit(design, effect="none", start=None, kind="plausible", fixed_magnitude=Non
     box = fit_box(design, effect, x0, kind, fixed_magnitude)
     evals = 0
     cache = np.full(design.n, np.nan)
+    base_cache = np.full(design.n, np.nan)
+    mixed = fraction is not None and effect != "none"
 
     def objective(x):
         nonlocal evals
         evals += 1
         ll, g = loglik_and_grad(Params.from_vector(x, effect), design, cache)
+        if mixed:
+            # log((1 - f) p_i(0) + f p_i(m)); each part's gradient weighted by its share of the accident
+            ll0, g0 = loglik_and_grad(Params.from_vector(x, "none"), design, base_cache)
+            a, b = np.log1p(-fraction) + ll0, np.log(fraction) + ll
+            ll = np.logaddexp(a, b)
+            acted = np.exp(b - ll)[:, None]
+            g = (1.0 - acted) * np.pad(g0, ((0, 0), (0, g.shape[1] - g0.shape[1]))) + acted * g
         if outliers is None:
             value, grad = -np.sum(ll), -g.sum(axis=0)
         else:

@@ -184,11 +184,11 @@ def _robust_statistics(design, start, outliers):
 def null_table_statistics(args):
     """The tests' statistics on one null table (a picklable task).
 
-    The robust tests see the same table with each accident replaced, with the outlier
-    component's prior probability, by an outlier (both distances drawn evenly over its
-    range at the recording step): the robust model's own null.
+    The robust tests see a table simulated from the robust baseline's fit with each accident
+    replaced, with the outlier component's prior probability, by an outlier (both distances drawn
+    evenly over its range at the recording step): the robust model's own null.
     """
-    accidents, vehicles, base_params, seed_seq, outliers = args
+    accidents, vehicles, base_params, seed_seq, outliers, robust_params = args
     rng = np.random.default_rng(seed_seq)
     truth = truth_of(base_params, effect="none", magnitude=0.0)  # braking distances recorded with noise too
     table, _ = simulate_table(design_from_accidents(accidents), truth, vehicles, rng)
@@ -196,17 +196,31 @@ def null_table_statistics(args):
     stats, log_bf, _ = table_statistics(design, base_params)
     robust_log_bf = None
     if outliers is not None:
-        # The robust tests need only the plain baseline's fit on the contaminated table (their
-        # start), not its posterior.
-        contaminated = outliers.contaminate(design, rng)
-        start = fit(contaminated, start=base_params).params
+        # The robust tests' own null: a table simulated from the robust baseline's fit (not the
+        # plain one's: their spread and restitution differ), then contaminated at the outlier
+        # component's rate. The plain baseline's fit on it is only the robust fit's start.
+        source = base_params if robust_params is None else robust_params
+        robust_truth = truth_of(source, effect="none", magnitude=0.0)
+        robust_table, _ = simulate_table(design_from_accidents(accidents), robust_truth, vehicles, rng)
+        contaminated = outliers.contaminate(design_from_table(robust_table, vehicles), rng)
+        start = fit(contaminated, start=source).params
         robust_stats, robust_log_bf = _robust_statistics(contaminated, start, outliers)
         stats.update(robust_stats)
     return stats, log_bf, robust_log_bf
 
 
 def bootstrap_null(
-    accidents, vehicles, base, observed, n_max, seed, n_jobs=1, stop_early=True, progress=False, outliers=None
+    accidents,
+    vehicles,
+    base,
+    observed,
+    n_max,
+    seed,
+    n_jobs=1,
+    stop_early=True,
+    progress=False,
+    outliers=None,
+    robust_base=None,
 ):
     """The :class:`NullBank` of a table: null tables drawn until its tests are settled.
 
@@ -230,6 +244,9 @@ def bootstrap_null(
         power of the design needs the complete bank).
     outliers : lib.gap.model.likelihood.Outliers, optional
         Also the robust likelihood's tests.
+    robust_base : Fit, optional
+        The robust likelihood's fitted baseline: the robust tests' null tables are drawn from it
+        (default: from ``base``).
 
     Returns
     -------
@@ -250,7 +267,14 @@ def bootstrap_null(
 
     for start in range(0, n_max, chunk):
         items = [
-            (accidents, vehicles, base.params, ss, outliers if start + k < ROBUST_TABLES else None)
+            (
+                accidents,
+                vehicles,
+                base.params,
+                ss,
+                outliers if start + k < ROBUST_TABLES else None,
+                None if robust_base is None else robust_base.params,
+            )
             for k, ss in enumerate(seeds[start : start + chunk])
         ]
         for stats, log_bf, robust_log_bf in run_parallel(

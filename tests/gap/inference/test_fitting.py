@@ -69,3 +69,23 @@ def test_the_profile_interval_holds_the_best_magnitude(tables, vehicles):
     spec = effects.get("struck_rolling")
     assert spec.lower <= low < best.params.magnitude < high <= spec.upper
     assert low < 0.6 < high
+
+
+@pytest.mark.parametrize("fraction", [0.2, 0.6])
+def test_a_mixture_fit_maximises_the_mixtures_own_likelihood(null_design, null_base, fraction):
+    # Each accident has the effect with probability f: the fit's log-likelihood is the sum of
+    # log((1 - f) p_i(0) + f p_i(m)) at its parameters, and it is no lower there than at the fit
+    # of the effect in every accident (where the per-accident probabilities used to be read).
+    effect, magnitude = "struck_rolling", 0.6
+    start = replace(null_base.params, effect=effect, magnitude=magnitude)
+    everywhere = fit(null_design, effect, start=start, fixed_magnitude=magnitude)
+    mixed = fit(null_design, effect, start=start, fixed_magnitude=magnitude, fraction=fraction)
+
+    def mixture_loglik(params):
+        with_effect = loglik(params, null_design)
+        without = loglik(replace(params, effect="none", magnitude=0.0), null_design)
+        return float(np.sum(np.logaddexp(np.log1p(-fraction) + without, np.log(fraction) + with_effect)))
+
+    assert mixed.loglik == pytest.approx(mixture_loglik(mixed.params), abs=1e-6)
+    assert mixed.params.magnitude == magnitude
+    assert mixed.loglik >= mixture_loglik(everywhere.params) - 1e-6

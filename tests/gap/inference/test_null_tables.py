@@ -57,3 +57,24 @@ def test_the_bank_reads_its_detection_track():
     assert bank.observed == 4.0 and bank.exceed == 1 and not bank.complete
     np.testing.assert_array_equal(bank.statistics, [1.0, 5.0])
     assert bank.p_value() == pytest.approx(1 / 2) and bank.p_value("misfit") == pytest.approx(20 / 20)
+
+
+def test_the_robust_tests_null_tables_come_from_the_robust_fit(accidents, vehicles):
+    # The same seed: the plain tests' table is the same whatever the robust fit, the robust tests'
+    # table is drawn from the robust fit when one is given (its restitution here far from the plain one).
+    from dataclasses import replace
+
+    from lib.gap.inference.null_tables import null_table_statistics
+    from lib.gap.model.likelihood import Outliers
+
+    design = gap.design_from_table(accidents, vehicles)
+    base = gap.fit(design)
+    robust = replace(base.params, e0=0.45 if base.params.e0 < 0.3 else 0.02)
+    seed = np.random.SeedSequence(5)
+    own = null_table_statistics((accidents, vehicles, base.params, seed, Outliers(), robust))
+    plain = null_table_statistics((accidents, vehicles, base.params, seed, Outliers(), None))
+    again = null_table_statistics((accidents, vehicles, base.params, seed, Outliers(), robust))
+    robust_keys = [k for k in own[0] if k.startswith("robust_")]
+    assert robust_keys and all(own[0][k] == again[0][k] for k in own[0])  # deterministic per seed
+    assert all(own[0][k] == plain[0][k] for k in own[0] if not k.startswith("robust_"))
+    assert any(own[0][k] != plain[0][k] for k in robust_keys)
