@@ -77,6 +77,7 @@ GAP = {
     "signatures",
     "speed_posterior",
     "synth",
+    "text",
     "where_it_lies",
     "wrong_models",
 }

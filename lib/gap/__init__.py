@@ -94,6 +94,7 @@ Imports run one way: ``model`` <- ``inference`` <- ``checks`` <- ``diagnosis`` <
 rates and intervals come from :mod:`lib.stats`, below the whole package.
 """
 
+from lib.gap import text
 from lib.gap.checks import anomalies, crash_tests, mixtures, next_measurement, power
 from lib.gap.checks.location import breakdown, parameter_edges, where_it_lies
 from lib.gap.checks.power import design_power
@@ -186,6 +187,7 @@ __all__ = [
     "signatures",
     "speed_posterior",
     "synth",
+    "text",
     "where_it_lies",
     "wrong_models",
 ]

@@ -269,6 +269,7 @@ class Diagnosis:
         cal, nm, gap, chk = self.calibration, self.naming, self.gap, self.checks
         cvb = gap.cv["none"].predictions
         named = gap.cv.get(nm.effect, gap.cv["none"]).predictions
+        margin = text.misfit_margin(self)
         return {
             "effect": nm.effect,
             "phase": nm.phase,
@@ -303,7 +304,14 @@ class Diagnosis:
                 k: {key: v[key] for key in ("at_top", "magnitude_50", "magnitude_90", "accidents_for_90")}
                 for k, v in chk.power.items()
             },
-            "misfit": {"p_value": chk.misfit_p, "rejected": bool(chk.misfit_p <= ALPHA)},
+            "misfit": {
+                "p_value": chk.misfit_p,
+                "rejected": bool(chk.misfit_p <= ALPHA),
+                # The margin the p-value's floor hides: the data's statistic in null standard deviations
+                # above the null tables' mean, and the largest null value (None: the nulls do not vary).
+                "margin_sd": margin["margin_sd"] if np.isfinite(margin["margin_sd"]) else None,
+                "null_max": margin["null_max"],
+            },
             "effect_misfit_p_value": chk.effect_misfit_p,
             "verdict": chk.verdict,
             "verdict_text": MISFIT_VERDICTS[chk.verdict],

@@ -233,7 +233,9 @@ def test_the_json_is_plain_and_the_record_keeps_the_index_keys():
     out = d.to_json()
     json.dumps(jsonable(out), allow_nan=False)  # as the command line prints it
     assert set(VERDICT_KEYS) <= set(out) and out["effect"] == "struck_rolling"
-    assert out["misfit"] == {"p_value": 1.0, "rejected": False} and out["alpha"] == ALPHA
+    # Every null misfit at 50 against the data's 40: no spread, so no margin in standard deviations.
+    assert out["misfit"] == {"p_value": 1.0, "rejected": False, "margin_sd": None, "null_max": 50.0}
+    assert out["alpha"] == ALPHA
     assert out["verdict_text"] == MISFIT_VERDICTS["undecided"] and out["power"] is None
     assert out["upper_limits"] == pytest.approx({k: 0.9 * effects.get(k).realistic[1] for k in MENU})
     assert out["credible_set"] == d.credible_set() and sum(out["posterior"].values()) == pytest.approx(1.0)

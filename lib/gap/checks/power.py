@@ -47,6 +47,7 @@ __all__ = [
     "accidents_for",
     "design_power",
     "named",
+    "power_table",
 ]
 
 N_POWER = 4
@@ -149,3 +150,45 @@ def design_power(accidents, vehicles, base, bank, prior, menu=None, n_tables=N_P
             "tables": int(len(rows)),
         }
     return out
+
+
+def power_table(power, upper_limits, menu=None):
+    """The design's power and the data's upper limits as one table, a row per effect (notebook 07).
+
+    Parameters
+    ----------
+    power : dict
+        :func:`design_power`'s result, ``{effect: {...}}``.
+    upper_limits : dict
+        ``{effect: 90 % upper limit of the magnitude}`` (:meth:`lib.gap.result.Diagnosis.upper_limits`).
+    menu : sequence of str, optional
+        The effects, in order (default: the menu).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``effect, range_low, range_high, unit, upper_90, at_top, at_top_low, at_top_high,
+        magnitude_50, magnitude_90, accidents_for_90``; NaN where a curve never crosses its level.
+    """
+    import pandas as pd
+
+    rows = []
+    for eid in menu or effects.MENU:
+        spec, p = effects.get(eid), power[eid]
+        low, high = p["at_top_interval"]
+        rows.append(
+            {
+                "effect": eid,
+                "range_low": spec.realistic[0],
+                "range_high": spec.realistic[1],
+                "unit": spec.unit,
+                "upper_90": upper_limits[eid],
+                "at_top": p["at_top"],
+                "at_top_low": low,
+                "at_top_high": high,
+                "magnitude_50": np.nan if p["magnitude_50"] is None else p["magnitude_50"],
+                "magnitude_90": np.nan if p["magnitude_90"] is None else p["magnitude_90"],
+                "accidents_for_90": np.nan if p["accidents_for_90"] is None else p["accidents_for_90"],
+            }
+        )
+    return pd.DataFrame(rows)

@@ -15,9 +15,10 @@ import pandas as pd
 from lib.gap.model import effects
 from lib.gap.validation.campaign import MODELS
 from lib.stats import expected_calibration_error, logistic_points, paired_ratio, rank_histogram, share, wilson
+from lib.targets import TARGETS as ALL_TARGETS
 from lib.targets import of_scope
 
-__all__ = ["PIT_BINS", "TARGETS", "summarize"]
+__all__ = ["PIT_BINS", "TARGETS", "found_markdown", "summarize"]
 
 PIT_BINS = 10
 """Bins of the rank histograms."""
@@ -168,3 +169,155 @@ def summarize(results):
 
 TARGETS = {key: target.text for key, target in of_scope("campaign").items()}
 """The campaign's targets as the report prints them (:data:`lib.targets.TARGETS`)."""
+
+
+def _judged(key, value, inside=True):
+    """``value`` against its target, in words (``met``/``not met``), or nothing where none is judged.
+
+    ``inside``: the words continue a parenthesis (``; target ...``), else they open one.
+    """
+    target = ALL_TARGETS.get(key)
+    reached = None if target is None or value is None or not np.isfinite(value) else target.reached(value)
+    if reached is None:
+        return ""
+    words = f"target {target.text}: {'met' if reached else '**not met**'}"
+    return f"; {words}" if inside else f" ({words})"
+
+
+def _range(values, fmt=".0%"):
+    values = [v for v in values if np.isfinite(v)]
+    if not values:
+        return "-"
+    low, high = min(values), max(values)
+    return f"{low:{fmt}}" if low == high else f"{low:{fmt}}-{high:{fmt}}"
+
+
+def found_markdown(summary, wrong_table=None, large=None, seed=None, n_accidents=None):
+    """Notebook 08's closing section: what this campaign found, as Markdown bullets.
+
+    Every number is this run's; a target is judged on the point estimate, with the interval beside it.
+
+    Parameters
+    ----------
+    summary : dict
+        :func:`summarize`'s result.
+    wrong_table : pandas.DataFrame, optional
+        :func:`lib.gap.validation.wrong_models.summarize_misspecified`'s table.
+    large : dict, optional
+        :func:`summarize` of the runs on a larger design.
+    seed : int, optional
+    n_accidents : int, optional
+        Accidents in the design the runs copy.
+
+    Returns
+    -------
+    str
+        Markdown, effect identifiers as they are (:func:`lib.workbook.words.plain` writes them in words).
+    """
+    m, r, per = summary["metrics"], summary["results"], summary["per_effect"]
+    null_normal = r[(r["true_effect"] == "none") & (r["noise_scale"] == 1.0)]
+    null_high = r[(r["true_effect"] == "none") & (r["noise_scale"] != 1.0)]
+    alarms = int((null_normal["diagnosed"] != "none").sum())
+    alarms_high = int((null_high["diagnosed"] != "none").sum())
+    low, high = m["false_alarm_interval_95"]
+    design = f" of {n_accidents} accidents" if n_accidents else ""
+    bullets = [
+        f"**This run:** {m['runs']} blind runs on the table's design{design}"
+        + (f", seed {seed}" if seed is not None else "")
+        + f"; {m['null_runs']} of them null tables. Intervals are 95 % Wilson or bootstrap intervals.",
+        f"**False alarms:** {alarms} of {len(null_normal)} null tables at the assumed noise named an effect "
+        f"({m['false_alarm_rate_null']:.1%}, interval {low:.0%}-{high:.0%}"
+        f"{_judged('false_alarm_rate_null', m['false_alarm_rate_null'])}); {alarms_high} of {len(null_high)} "
+        f"at 1.5 times the noise; the semi-oracle alarmed on {m['oracle_false_alarm_rate_null']:.1%} of the "
+        f"same null tables. The gap left on null tables is {m['null_gap_over_floor']:.2f} times the model's "
+        "own noise floor.",
+    ]
+    clow, chigh = m["credible_set_coverage_interval_95"]
+    coverage, ece = m["credible_set_coverage"], m["expected_calibration_error"]
+    bullets.append(
+        f"**Calibration:** the 90 % credible set held the truth in {coverage:.1%} of "
+        f"{m['credible_set_runs']} runs (interval {clow:.1%}-{chigh:.1%}"
+        f"{_judged('credible_set_coverage', coverage)}), against its mean posterior mass of "
+        f"{m['credible_set_mass_mean']:.3f}; expected calibration error {ece:.3f}"
+        f"{_judged('expected_calibration_error', ece, inside=False)}. Mean set size on null "
+        f"tables: {m['credible_set_size_null']:.2f} models."
+    )
+    seen, unseen = [], []
+    for row in per.itertuples():
+        if row.runs == 0:
+            continue
+        ours = int(round(row.right * row.runs))
+        oracle = int(round(row.oracle_right * row.runs))
+        if ours == 0 and oracle == 0:
+            unseen.append(row.effect)
+            continue
+        ratio = (
+            f", ratio {row.ratio_to_oracle:.2f} [{row.ratio_low:.2f}, {row.ratio_high:.2f}]"
+            if np.isfinite(row.ratio_to_oracle)
+            else ""
+        )
+        seen.append(f"{row.effect} right in {ours} of {row.runs} runs (semi-oracle {oracle}{ratio})")
+    text = "**Against the yardstick:** " + (
+        "; ".join(seen) if seen else "no effect was named right by either"
+    )
+    if unseen:
+        text += f"; named right by neither: {', '.join(unseen)}"
+    strong, realistic = m["right_effect_strong"], m["right_effect_realistic"]
+    text += (
+        f". Overall the right effect in {strong:.1%} of strong runs"
+        f"{_judged('right_effect_strong', strong, False)} and {realistic:.1%} over realistic magnitudes"
+        f"{_judged('right_effect_realistic', realistic, False)}; the "
+        f"semi-oracle {m['oracle_right_effect_realistic']:.1%}. The phase is right in "
+        f"{m['phase_localisation']:.0%} of the runs that name an effect."
+    )
+    bullets.append(text)
+    ilow, ihigh = m["interval_coverage_all_interval_95"]
+    pit = per["pit_uniform_p"].dropna()
+    bullets.append(
+        f"**Magnitudes:** the true effect's 90 % intervals covered it in "
+        f"{m['interval_coverage_90_all_effect_runs']:.1%} of the effect runs (interval {ilow:.0%}-{ihigh:.0%}"
+        f"{_judged('interval_coverage_90_all_effect_runs', m['interval_coverage_90_all_effect_runs'])}); "
+        f"median relative bias {m['magnitude_bias_relative']:+.1%} where the right effect was named; the gap "
+        f"with the true effect added is {m['gap_after_true_over_floor']:.2f} times its noise floor"
+        + (f"; the smallest uniformity p of the ranks {pit.min():.2f}" if len(pit) else "")
+        + "."
+    )
+    if wrong_table is not None and len(wrong_table):
+        wrong = wrong_table[wrong_table["misspecify"] != "none"]
+        control = wrong_table[wrong_table["misspecify"] == "none"]
+        parts = [
+            f"{row.misspecify} {row.false_alarms_k} of {row.null_runs} ({row.false_alarms_lo:.0%}-"
+            f"{row.false_alarms_hi:.0%})"
+            for row in wrong.itertuples()
+        ]
+        met = int(wrong["target_met"].sum())
+        text = (
+            "**Under wrong nuisance models**, the point answer's false alarms: " + "; ".join(parts) + ". "
+            f"The target is met under {met} of {len(wrong)} models"
+        )
+        if len(control):
+            c = control.iloc[0]
+            text += f"; the control (the assumed model) {c['false_alarms_k']} of {c['null_runs']}"
+        text += (
+            f". The misfit alarm fired in {_range(wrong['misfit_alarm'])} of the runs, and flagged "
+            f"{int(wrong['alarms_flagged'].sum())} of {int(wrong['false_alarms_k'].sum())} false alarms; the "
+            f"credible set covered the truth in {_range(wrong['coverage'])} of the runs."
+        )
+        bullets.append(text)
+    outside = r[r["true_effect"].isin(list(effects.OUTSIDE_MENU))]
+    if len(outside):
+        parts = []
+        for eid, part in outside.groupby("true_effect"):
+            counts = part["outcome"].value_counts()
+            called = ", ".join(f"{k} {v}" for k, v in counts.items())
+            parts.append(f"{eid} ({len(part)} runs): {called}")
+        bullets.append("**Outside the menu**, the point answers: " + "; ".join(parts) + ".")
+    if large is not None:
+        big = large["metrics"]
+        bullets.append(
+            f"**More accidents** ({big['runs']} runs on a larger design): false alarms "
+            f"{big['false_alarm_rate_null']:.1%}, the credible set covering in "
+            f"{big['credible_set_coverage']:.1%}, the right effect in {big['right_effect_realistic']:.1%} "
+            f"over realistic magnitudes (this design: {realistic:.1%})."
+        )
+    return "\n".join(f"* {b}" for b in bullets)

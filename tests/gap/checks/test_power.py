@@ -25,3 +25,28 @@ def test_named_follows_the_decision_rule_at_the_design_s_critical_value():
     assert named(log_bf, statistic=float("nan"), critical=2.5, prior=even) == "none"
     sceptic = prior_shares(["struck_rolling", "lockup_delay"], 0.95)  # the baseline still more probable
     assert named(log_bf, statistic=3.0, critical=2.5, prior=sceptic) == "none"
+
+
+def test_the_power_table_has_a_row_per_effect_with_its_range_and_nan_where_no_curve_crosses():
+    from lib.gap.checks.power import power_table
+    from lib.gap.model import effects
+
+    power = {
+        eid: {
+            "at_top": 0.25 * k,
+            "at_top_interval": (0.1, 0.9),
+            "magnitude_50": None if k % 2 else 0.1 * k,
+            "magnitude_90": None,
+            "accidents_for_90": 40 if k == 0 else None,
+        }
+        for k, eid in enumerate(effects.MENU)
+    }
+    limits = {eid: 0.01 * k for k, eid in enumerate(effects.MENU)}
+    table = power_table(power, limits)
+    assert table["effect"].tolist() == list(effects.MENU)
+    first = table.iloc[0]
+    assert (first["range_low"], first["range_high"]) == effects.get(first["effect"]).realistic
+    assert table["at_top"].tolist() == [0.25 * k for k in range(len(effects.MENU))]
+    assert table["upper_90"].tolist() == [limits[e] for e in effects.MENU]
+    assert table["magnitude_50"].isna().tolist() == [bool(k % 2) for k in range(len(effects.MENU))]
+    assert table["magnitude_90"].isna().all() and table["accidents_for_90"].tolist()[0] == 40

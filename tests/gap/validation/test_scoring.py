@@ -7,7 +7,8 @@ import pytest
 from lib.gap import campaign, effects, scoring
 
 
-def test_summary_scores_the_diagnosis_against_the_truth():
+def made_runs():
+    """Seven hand-made campaign runs: null, menu and outside-the-menu truths beside their answers."""
     rows = [
         # true, magnitude, noise, diagnosed, oracle, credible set, posterior of the truth, truth's rank
         ("none", 0.0, 1.0, "none", "none", "none,speed_bias", 0.6, np.nan),
@@ -52,6 +53,11 @@ def test_summary_scores_the_diagnosis_against_the_truth():
     frame["magnitude"] = np.where(frame["diagnosed"] != "none", frame["true_magnitude"] * 1.1, np.nan)
     for col in ("gap_before_m", "baseline_floor_m", "gap_true_effect_m", "floor_true_effect_m"):
         frame[col] = 1.0
+    return frame
+
+
+def test_summary_scores_the_diagnosis_against_the_truth():
+    frame = made_runs()
     s = scoring.summarize(frame)
     m = s["metrics"]
     assert m["false_alarm_rate_null"] == 0.5 and m["false_alarm_rate_null_high_noise"] == 0.0
@@ -70,3 +76,18 @@ def test_summary_scores_the_diagnosis_against_the_truth():
     assert s["reliability"]["count"].sum() == 6 * len(campaign.MODELS)
     assert 0.0 <= m["expected_calibration_error"] <= 1.0 and m["credible_set_mass_mean"] == pytest.approx(0.9)
     assert s["confusion"].loc["lockup_delay", "none"] == 1
+
+
+def test_the_closing_text_counts_this_runs_tables_and_judges_each_target_on_its_number():
+    frame = made_runs()
+    text = scoring.found_markdown(scoring.summarize(frame), seed=3, n_accidents=18)
+    assert "**This run:** 7 blind runs on the table's design of 18 accidents, seed 3; 3 of them null" in text
+    assert "1 of 2 null tables at the assumed noise named an effect (50.0%" in text
+    assert "target <= 0.05: **not met**" in text and "0 of 1 at 1.5 times the noise" in text
+    assert "struck_rolling right in 2 of 2 runs (semi-oracle 1" in text
+    assert "named right by neither: lockup_delay" in text and "struck_mass (1 runs): none 1" in text
+    # The same runs with the false alarm gone: the count and the judgement follow.
+    frame.loc[1, "diagnosed"] = "none"
+    cleaner = scoring.found_markdown(scoring.summarize(frame))
+    assert "0 of 2 null tables at the assumed noise named an effect (0.0%" in cleaner
+    assert "target <= 0.05: met" in cleaner and "seed" not in cleaner.split("\n")[0]
