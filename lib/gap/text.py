@@ -7,6 +7,8 @@ every case list lists all the accidents that meet its rule.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from lib.gap.checks.anomalies import ANOMALY_P
@@ -110,6 +112,13 @@ def _end(value, low, high, tol=EDGE_TOLERANCE):
 
 def _unit(unit):
     return "" if unit in ("", "-") else f" {unit}"
+
+
+def _source(source):
+    """A published source as a short citation: its authors and its paper's number where it has one."""
+    authors = re.split(r" \(|:", source)[0].strip()
+    number = re.search(r"SAE [\w-]+", source)
+    return f"{authors} ({number.group(0)})" if number and number.group(0) not in authors else authors
 
 
 def misfit_margin(diag):
@@ -407,7 +416,7 @@ def found_markdown(
         parts = []
         for row in crash_tests.itertuples():
             parts.append(
-                f"{row.source.split(':')[0]} measured {row.e_lo:.1f}-{row.e_hi:.1f} at velocity changes of "
+                f"{_source(row.source)} measured {row.e_lo:.1f}-{row.e_hi:.1f} at velocity changes of "
                 f"{row.struck_delta_v_lo_kmh:.1f}-{row.struck_delta_v_hi_kmh:.1f} km/h, where the law gives "
                 f"{row.law_e_lo:.2f}-{row.law_e_hi:.2f} "
                 f"({'within' if row.law_within else 'outside'} the band); "
