@@ -8,6 +8,8 @@ free"). :func:`plain` rewrites the identifiers in a text meant for a reader.
 'named: restitution falls with speed (posterior 1.00); none of struck car rolls free'
 >>> effect_words("none")
 'no effect (the baseline)'
+>>> case_list([5, 11, 12])
+'cases 5, 11 and 12'
 """
 
 from __future__ import annotations
@@ -15,7 +17,19 @@ from __future__ import annotations
 import functools
 import re
 
-__all__ = ["GLOSSARY", "effect_id_pattern", "effect_words", "plain"]
+import numpy as np
+
+__all__ = [
+    "GLOSSARY",
+    "case_list",
+    "effect_id_pattern",
+    "effect_words",
+    "join_words",
+    "plain",
+    "plus_minus",
+    "tally",
+    "value_range",
+]
 
 
 def _effects():
@@ -69,6 +83,84 @@ def plain(text):
     if "_" not in text:  # no identifier: spare the import
         return text
     return effect_id_pattern().sub(lambda m: _effects().display_name(m.group(0)), text)
+
+
+def join_words(items):
+    """``a, b and c``.
+
+    Parameters
+    ----------
+    items : iterable
+
+    Returns
+    -------
+    str
+    """
+    items = [str(i) for i in items]
+    return "".join(items) if len(items) <= 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def case_list(cases):
+    """``case 7``, ``cases 2 and 7``, ``no case``: every case given, in the order given.
+
+    Parameters
+    ----------
+    cases : iterable of int
+
+    Returns
+    -------
+    str
+    """
+    cases = [int(c) for c in cases]
+    if not cases:
+        return "no case"
+    return ("case " if len(cases) == 1 else "cases ") + join_words(cases)
+
+
+def tally(series):
+    """``14 sedans and 4 wagons``: a column's values counted, most frequent first, then by name.
+
+    Parameters
+    ----------
+    series : pandas.Series
+
+    Returns
+    -------
+    str
+    """
+    counts = series.value_counts()
+    order = sorted(counts.index, key=lambda k: (-counts[k], str(k)))
+    return join_words(f"{int(counts[k])} {k}{'s' if counts[k] != 1 else ''}" for k in order)
+
+
+def value_range(values, fmt=".3f"):
+    """``0.086–0.274``: the smallest and the largest value.
+
+    Parameters
+    ----------
+    values : array-like
+    fmt : str
+
+    Returns
+    -------
+    str
+    """
+    values = np.asarray(values, dtype=float)
+    return f"{values.min():{fmt}}–{values.max():{fmt}}"
+
+
+def plus_minus(change):
+    """``±10 %`` for a relative change of 0.1.
+
+    Parameters
+    ----------
+    change : float
+
+    Returns
+    -------
+    str
+    """
+    return f"±{change:.0%}".replace("%", " %")
 
 
 GLOSSARY = {
