@@ -277,7 +277,9 @@ def found_03(
         f"**Identifiability:** {len(effective)} effective unknowns against {unknowns.attrs['observations']} "
         f"observations per accident. The exact fits of case {family_case} span pre-impact friction "
         f"{row['mu_pre_min']:.3f}–{row['mu_pre_max']:.3f} and restitution from {row['e_max']:.2f}{edge} "
-        f"{row['e_min']:.1f}" + (f" ({_cases(empty)} have none)" if empty else "") + "; with all "
+        f"{row['e_min']:.1f}"
+        + (f" ({_cases(empty)} {'has' if len(empty) == 1 else 'have'} none)" if empty else "")
+        + "; with all "
         f"{len(effective)} parameters free (the paper's set-up) Box's method reproduced the rest positions "
         f"(within {pp * 1000:.1f} mm) {every} but converged in only {runs} of {len(paper) * paper_seeds} "
         f"runs, and the pre-impact friction it reported spread over a median {spread:.2f} between "
