@@ -7,6 +7,8 @@ Modules
 ``explorer``    the reconstruction explorer as plain functions (settings in, figure and numbers out)
 ``panel``       the explorer's ipywidgets panel around those functions
 ``report``      every numbered notebook through papermill, and the HTML pages
+``closing``     the numbered notebooks' closing "Found" sections, written from their results
+                (``closing_tarm``: those of notebooks 03 and 04)
 ``index_page``  ``reports/index.html``: what was found, the claims, the figures, the pages
 ``bench``       ``python -m lib bench``: speed and memory against the targets
 ``bench_peer``  the open-source peer (pycrash), run in its own environment
