@@ -39,6 +39,7 @@ GAP = {
     "bounds",
     "breakdown",
     "campaign",
+    "closing",
     "crash_tests",
     "critical_value",
     "cross_validate",
@@ -247,7 +248,16 @@ def test_no_subpackage_of_gap_holds_more_than_eight_modules():
 
 def test_imports_run_one_way_inside_gap():
     """``model`` <- ``inference`` <- ``checks`` <- ``diagnosis``/``result`` <- ``validation``."""
-    floor = {"model": 0, "inference": 1, "checks": 2, "diagnosis": 3, "result": 3, "text": 3, "validation": 4}
+    floor = {
+        "model": 0,
+        "inference": 1,
+        "checks": 2,
+        "diagnosis": 3,
+        "result": 3,
+        "text": 3,
+        "closing": 3,
+        "validation": 4,
+    }
     for path in (LIB / "gap").rglob("*.py"):
         part = path.relative_to(LIB / "gap").parts[0].removesuffix(".py")
         if part not in floor:

@@ -83,7 +83,8 @@ Layout, in the order the method runs (each subpackage lists its modules):
   ``next_measurement`` which extra measurement would settle the answer (simulated from the candidates)
 ``diagnosis``     the diagnosis in stages: detect, calibrate, name, measure the gap, check (:func:`diagnose`)
 ``result``        what each stage found, and the whole answer (:class:`Diagnosis`: text, JSON, record)
-``text``          the answer in words, built from the run (the summary paragraph)
+``text``          the answer in words, built from the run (the summary, the index's "What we found")
+``closing``       notebook 07's closing section, built from the run
 ``validation/``   the diagnosis run blind on tables whose truth is known
   ``semi_oracle``   the yardstick: the Bayes classifier that knows the friction spread and the noise
   ``campaign``      the blind runs of the diagnosis on synthetic tables
@@ -94,7 +95,7 @@ Imports run one way: ``model`` <- ``inference`` <- ``checks`` <- ``diagnosis`` <
 rates and intervals come from :mod:`lib.stats`, below the whole package.
 """
 
-from lib.gap import text
+from lib.gap import closing, text
 from lib.gap.checks import anomalies, crash_tests, mixtures, next_measurement, power
 from lib.gap.checks.location import breakdown, parameter_edges, where_it_lies
 from lib.gap.checks.power import design_power
@@ -149,6 +150,7 @@ __all__ = [
     "bounds",
     "breakdown",
     "campaign",
+    "closing",
     "crash_tests",
     "critical_value",
     "cross_validate",

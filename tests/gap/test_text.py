@@ -1,5 +1,5 @@
-"""The answer in words (lib.gap.text): every number from the run, every case that meets a rule listed,
-on hand-made diagnoses (tests.gap.test_result builds them)."""
+"""The answer in words (lib.gap.text, lib.gap.closing): every number from the run, every case that
+meets a rule listed, on hand-made diagnoses (tests.gap.test_result builds them)."""
 
 import dataclasses
 import re
@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lib.gap import text
+from lib.gap import closing, text
 from lib.gap.checks.anomalies import Anomaly
 from lib.gap.inference.fitting import Fit
 from lib.gap.inference.null_tables import NullBank, Track
@@ -102,7 +102,7 @@ def test_the_misfit_margin_counts_null_standard_deviations_and_the_largest_null(
     margin = text.misfit_margin(d)
     assert margin["margin_sd"] == pytest.approx((30.0 - 9.0) / null.std(ddof=1))
     assert margin["null_max"] == 18.0 and margin["n_null"] == 19
-    assert "beyond all 19 null tables (largest 18.0 nats against its 30.0" in text.found_markdown(d)
+    assert "beyond all 19 null tables (largest 18.0 nats against its 30.0" in closing.found_markdown(d)
 
 
 def test_the_closing_section_lists_every_anomalous_accident_and_says_a_flat_mixture_is_flat():
@@ -116,7 +116,7 @@ def test_the_closing_section_lists_every_anomalous_accident_and_says_a_flat_mixt
         "lockup_delay": flat(0.04, 0.06, 0.5, (0.0, 1.0), {1: 0.51, 2: 0.51}),
         "struck_rolling": flat(12.0, -0.7, 0.3, (0.2, 0.4), {1: 0.1, 2: 0.99, 3: 0.7}),
     }
-    md = text.found_markdown(d, partials=partials)
+    md = closing.found_markdown(d, partials=partials)
     assert "3 of 3." in md and all(f"Case {c} (p = 0.001" in md and f"fix {c}" in md for c in (5, 6, 9))
     assert "Case 7" not in md
     assert "lockup_delay:** log Bayes factor 0.04" in md and "the data cannot tell it from the baseline" in md
@@ -129,7 +129,7 @@ def test_the_closing_section_lists_every_anomalous_accident_and_says_a_flat_mixt
         ],
         columns=["truth", "measurement", "posterior_truth", "gain", "gain_lo", "gain_hi", "n_tables"],
     )
-    md = text.found_markdown(d, settled=settled)
+    md = closing.found_markdown(d, settled=settled)
     assert (
         "simulated from a (8 tables), friction measured raises the posterior of the truth from 0.200 to 0.300"
         in md

@@ -334,23 +334,7 @@ PAGES = [f"{book.stem}.html" for book in numbered_notebooks()]
 
 # Pages whose notebooks other engineers are bringing to these rules (the suite stays green until
 # they have): {(check, page): what still fails there, and whose it is}.
-OWNED_ELSEWHERE = {
-    ("images", "07_sim_to_real_gap.html"): "notebook 07 (lead): one figure is 577 px wide at 1280",
-    ("readable", "index.html"): (
-        "notebooks 07 and 08 (lead): 07_posterior, 08_calibration and 08_detection_curves are "
-        "1,597-1,788 px wide at 120 dpi, shown at 755 px at 800 (wide figures in two rows)"
-    ),
-    ("readable", "07_sim_to_real_gap.html"): "notebook 07 (lead): two figures 1,190-1,387 px wide",
-    ("readable", "08_withheld_effect_check.html"): "notebook 08 (lead): two figures 1,331-1,490 px wide",
-    ("overflow", "07_sim_to_real_gap.html"): "notebook 07 (lead): printed text tables (the probes') wrap",
-    ("overflow", "08_withheld_effect_check.html"): "notebook 08 (lead): printed text tables wrap",
-    ("overflow", "10_case_study.html"): "notebook 10 (its owner): a printed text table (d_mu ...) wraps",
-    ("words", "07_sim_to_real_gap.html"): "notebook 07 (lead): effect and probe ids in printed outputs",
-    (
-        "words",
-        "08_withheld_effect_check.html",
-    ): 'notebook 08 (lead): "issue 4\'s targets" in its closing text',
-}
+OWNED_ELSEWHERE = {}
 
 
 def owned(check, pages):
