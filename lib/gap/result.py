@@ -18,6 +18,7 @@ from lib.gap import text
 from lib.gap.checks.anomalies import as_json
 from lib.gap.checks.verdict import MISFIT_VERDICTS
 from lib.gap.inference.crossval import share_removed
+from lib.gap.inference.fitting import null_magnitude
 from lib.gap.inference.null_tables import ALPHA
 from lib.gap.inference.posterior import CREDIBLE_LEVEL
 from lib.gap.model import effects
@@ -260,6 +261,27 @@ class Diagnosis:
         """Each effect's magnitude upper limit at the credible level (if it acts)."""
         return {k: self.posterior.upper_limit(k, self.credible_level) for k in effects.MENU}
 
+    def prior_limited(self, tol=0.01):
+        """The effects whose magnitude interval reaches an end of its prior range away from its null.
+
+        An interval whose far end sits on the range's end (within ``tol`` of the range's width) is
+        set by the prior, not by the data: widen the range and the interval follows. The end at the
+        effect's null (no effect) is not counted: an interval reaching it says only "perhaps none".
+
+        Returns
+        -------
+        list of str
+        """
+        limited = []
+        for eid in effects.MENU:
+            lo, hi = effects.get(eid).realistic
+            low, _, high = self.posterior.interval(eid, self.credible_level)
+            null = null_magnitude(eid)
+            span = tol * (hi - lo)
+            if (hi - high <= span and abs(hi - null) > span) or (low - lo <= span and abs(lo - null) > span):
+                limited.append(eid)
+        return limited
+
     def summary(self):
         """The one-paragraph verdict (notebook 07, the command line and the report's index print it)."""
         return text.summary(self)
@@ -298,6 +320,7 @@ class Diagnosis:
             "phase_posterior": self.posterior.phase_posterior(),
             "vehicle_posterior": self.posterior.vehicle_posterior(),
             "upper_limits": self.upper_limits(),
+            "prior_limited": self.prior_limited(),
             "power": None
             if chk.power is None
             else {

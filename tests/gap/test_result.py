@@ -263,3 +263,14 @@ def test_the_json_is_plain_and_the_record_keeps_the_index_keys():
     assert record["summary"] == d.summary() and record["notebook"] == "07_gap.ipynb"
     assert jsonable({k: record[k] for k in VERDICT_KEYS}) == jsonable({k: out[k] for k in VERDICT_KEYS})
     assert record["external_check"][0]["delta_v_kmh"] == [3.0, 8.0] and "robust" not in record
+
+
+def test_an_interval_at_its_ranges_far_end_is_prior_limited_and_one_at_the_null_is_not():
+    d = diagnosis()
+    assert d.prior_limited() == []  # uniform over 0-top: the 90 % interval ends at 0.95 of the range
+    spec = effects.get("struck_rolling")
+    d.posterior.evidences["struck_rolling"] = FakeEvidence(1.0, spec.realistic[1] / 0.95)
+    assert d.prior_limited() == ["struck_rolling"] and d.to_json()["prior_limited"] == ["struck_rolling"]
+    # Squeezed against the null end (0): "perhaps none", not a prior's limit.
+    d.posterior.evidences["struck_rolling"] = FakeEvidence(1.0, 1e-6)
+    assert d.prior_limited() == []
