@@ -15,7 +15,7 @@ from lib.gap.checks.anomalies import ANOMALY_P
 from lib.gap.inference.null_tables import ALPHA, critical_value
 from lib.gap.text import misfit_margin, primary_answer, range_edges, robust_sentence, without_sentence
 
-__all__ = ["found_markdown"]
+__all__ = ["found_markdown", "sensitivity_words"]
 
 
 def _source(source):
@@ -23,6 +23,45 @@ def _source(source):
     authors = re.split(r" \(|:", source)[0].strip()
     number = re.search(r"SAE [\w-]+", source)
     return f"{authors} ({number.group(0)})" if number and number.group(0) not in authors else authors
+
+
+def sensitivity_words(table, decisive):
+    """The answer's sensitivity in one sentence: the changes that move it, and the weakest that keep it.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`lib.gap.checks.sensitivity.answer_sensitivity` (its first row: as fitted).
+    decisive : list of int
+        The accidents whose removal changes the answer.
+
+    Returns
+    -------
+    str
+    """
+    first = table.iloc[0]
+    rest = table.iloc[1:]
+    moved = rest[rest["effect"] != first["effect"]]
+    kept = rest[rest["effect"] == first["effect"]]
+    text = f"The headline answer, {first['effect']} ({first['probability']:.3f}), "
+    if len(moved):
+        text += "changes under " + "; ".join(
+            f"{r.change} (to {r.effect}, {r.probability:.3f})" for r in moved.itertuples()
+        )
+    else:
+        text += f"stays under all {len(rest)} changes"
+    if len(kept):
+        weakest = kept.sort_values("probability").iloc[0]
+        others = f"; it stays under the other {len(kept)}" if len(moved) else ""
+        text += (
+            f"{others}, its probability falling at most to {weakest['probability']:.3f} ({weakest['change']})"
+        )
+    decisive_text = (
+        f"the accidents whose removal changes it: {', '.join(map(str, decisive))}"
+        if decisive
+        else "no single accident's removal changes it"
+    )
+    return f"{text}; {decisive_text}."
 
 
 def found_markdown(
@@ -33,6 +72,7 @@ def found_markdown(
     law=None,
     settled=None,
     importance_log_bf=None,
+    sensitivity=None,
 ):
     """Notebook 07's closing section: what this run found, as Markdown bullets.
 
@@ -50,6 +90,8 @@ def found_markdown(
         :func:`lib.gap.checks.next_measurement.settle`'s table.
     importance_log_bf : dict, optional
         ``{effect: log Bayes factor by importance sampling}``.
+    sensitivity : pandas.DataFrame, optional
+        :func:`lib.gap.checks.sensitivity.answer_sensitivity`'s table.
 
     Returns
     -------
@@ -124,6 +166,10 @@ def found_markdown(
         if without_text:
             text += " " + without_text
         bullets.append(text)
+    if sensitivity is not None:
+        bullets.append(
+            f"**Sensitivity of the answer:** {sensitivity_words(sensitivity, diag.decisive_cases())}"
+        )
     edges = range_edges(diag)
     if edges:
         bullets.append(f"**At a range's edge:** {'; '.join(edges)}.")

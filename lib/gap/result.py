@@ -9,6 +9,7 @@ interface (:meth:`Diagnosis.to_json`) and the record the report's index shows
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,9 +17,9 @@ import pandas as pd
 
 from lib.gap import text
 from lib.gap.checks.anomalies import as_json
+from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, headline, prior_limited
 from lib.gap.checks.verdict import MISFIT_VERDICTS
 from lib.gap.inference.crossval import share_removed
-from lib.gap.inference.fitting import null_magnitude
 from lib.gap.inference.null_tables import ALPHA
 from lib.gap.inference.posterior import CREDIBLE_LEVEL
 from lib.gap.model import effects
@@ -254,6 +255,19 @@ class Diagnosis:
         """``{model: posterior probability}``."""
         return self.posterior.probabilities
 
+    @functools.cached_property
+    def sensitivity(self):
+        """The headline answer under each change of an assumption
+        (:func:`lib.gap.checks.sensitivity.answer_sensitivity`; computed once, on first use)."""
+        return answer_sensitivity(self)
+
+    def decisive_cases(self):
+        """The accidents without which the headline answer is another model (none: no nested folds)."""
+        if self.gap.nested is None:
+            return []
+        answer = headline(self.probabilities)[0]
+        return decisive_cases(self.design.case, self.gap.nested.fold_probabilities, answer)
+
     def credible_set(self):
         return self.posterior.credible_set(self.credible_level)
 
@@ -261,26 +275,10 @@ class Diagnosis:
         """Each effect's magnitude upper limit at the credible level (if it acts)."""
         return {k: self.posterior.upper_limit(k, self.credible_level) for k in effects.MENU}
 
-    def prior_limited(self, tol=0.01):
-        """The effects whose magnitude interval reaches an end of its prior range away from its null.
-
-        An interval whose far end sits on the range's end (within ``tol`` of the range's width) is
-        set by the prior, not by the data: widen the range and the interval follows. The end at the
-        effect's null (no effect) is not counted: an interval reaching it says only "perhaps none".
-
-        Returns
-        -------
-        list of str
-        """
-        limited = []
-        for eid in effects.MENU:
-            lo, hi = effects.get(eid).realistic
-            low, _, high = self.posterior.interval(eid, self.credible_level)
-            null = null_magnitude(eid)
-            span = tol * (hi - lo)
-            if (hi - high <= span and abs(hi - null) > span) or (low - lo <= span and abs(lo - null) > span):
-                limited.append(eid)
-        return limited
+    def prior_limited(self):
+        """The effects whose magnitude interval reaches the far end of its prior range
+        (:func:`lib.gap.checks.sensitivity.prior_limited`)."""
+        return prior_limited(self.posterior, self.credible_level)
 
     def summary(self):
         """The one-paragraph verdict (notebook 07, the command line and the report's index print it)."""
@@ -321,6 +319,8 @@ class Diagnosis:
             "vehicle_posterior": self.posterior.vehicle_posterior(),
             "upper_limits": self.upper_limits(),
             "prior_limited": self.prior_limited(),
+            "sensitivity": self.sensitivity.to_dict(orient="records"),
+            "decisive_cases": self.decisive_cases(),
             "power": None
             if chk.power is None
             else {

@@ -77,6 +77,13 @@ def test_cli_diagnose_json(tmp_path, accidents, vehicles):
     assert set(out["robust"]["outlier_probability"]) == {str(c) for c in table["case"]}
     assert all(0.0 <= p <= 1.0 for p in out["robust"]["outlier_probability"].values())
     assert {"name", "value", "low", "high", "unit"} <= set(out["magnitude"])
+    # The answer's sensitivity: as fitted, three priors of none, three outlier shares, each case left out.
+    rows = out["sensitivity"]
+    assert len(rows) == 1 + 3 + 3 + len(table) and rows[0]["change"] == "none (as fitted)"
+    assert all(0.0 < r["probability"] <= 1.0 and r["effect"] in out["posterior"] for r in rows)
+    left_out = {int(r["change"].split()[-1]): r["effect"] for r in rows if r["change"].startswith("without")}
+    assert out["decisive_cases"] == [c for c, e in left_out.items() if e != rows[0]["effect"]]
+    assert set(out["prior_limited"]) <= set(effects.MENU)
     assert len(out["ranking"]) == len(effects.MENU)
     assert all({"effect", "gap_after_m", "score"} <= set(r) for r in out["ranking"])
 
@@ -230,6 +237,9 @@ def test_the_summary_says_the_verdict_the_answer_and_what_it_rests_on():
 
 def test_the_json_is_plain_and_the_record_keeps_the_index_keys():
     d = diagnosis(anomalies=[Anomaly(5, 0.001, True, (1.1, 1.3), False, ("e 1.2 needed",))])
+    d.__dict__["sensitivity"] = pd.DataFrame(  # the hand-made stages have no design to refit on
+        [{"change": "none (as fitted)", "effect": "struck_rolling", "scope": "all", "probability": 0.7}]
+    )
     out = d.to_json()
     json.dumps(jsonable(out), allow_nan=False)  # as the command line prints it
     assert set(VERDICT_KEYS) <= set(out) and out["effect"] == "struck_rolling"
@@ -243,6 +253,7 @@ def test_the_json_is_plain_and_the_record_keeps_the_index_keys():
     before = out["gap_by_observable"]["striking_rest_m"]["before"]
     assert before == pytest.approx(np.sqrt(3)) and out["gap_by_observable"]["striking_rest_m"]["after"] == 1.0
     assert out["n_bootstrap"] == 19 and out["rests_on_cases"] == [2]
+    assert out["sensitivity"][0]["effect"] == "struck_rolling" and out["decisive_cases"] == []  # no folds
     crash = pd.DataFrame(
         [
             {
@@ -270,7 +281,7 @@ def test_an_interval_at_its_ranges_far_end_is_prior_limited_and_one_at_the_null_
     assert d.prior_limited() == []  # uniform over 0-top: the 90 % interval ends at 0.95 of the range
     spec = effects.get("struck_rolling")
     d.posterior.evidences["struck_rolling"] = FakeEvidence(1.0, spec.realistic[1] / 0.95)
-    assert d.prior_limited() == ["struck_rolling"] and d.to_json()["prior_limited"] == ["struck_rolling"]
+    assert d.prior_limited() == ["struck_rolling"]
     # Squeezed against the null end (0): "perhaps none", not a prior's limit.
     d.posterior.evidences["struck_rolling"] = FakeEvidence(1.0, 1e-6)
     assert d.prior_limited() == []

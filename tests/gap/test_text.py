@@ -134,3 +134,29 @@ def test_the_closing_section_lists_every_anomalous_accident_and_says_a_flat_mixt
         "simulated from a (8 tables), friction measured raises the posterior of the truth from 0.200 to 0.300"
         in md
     )
+
+
+def test_the_sensitivity_sentence_names_every_change_that_moves_the_answer_and_the_weakest_that_keeps_it():
+    table = pd.DataFrame(
+        [
+            ("none (as fitted)", "a", "all", 0.99),
+            ("prior of none 0.9", "none", "all", 0.6),
+            ("without case 3", "a", "all", 0.4),
+            ("without case 5", "b", "all", 0.5),
+            ("without case 7", "a", "all", 0.8),
+        ],
+        columns=["change", "effect", "scope", "probability"],
+    )
+    words = closing.sensitivity_words(table, [5])
+    assert words.startswith(
+        "The headline answer, a (0.990), changes under prior of none 0.9 (to none, 0.600); "
+    )
+    assert (
+        "without case 5 (to b, 0.500); it stays under the other 2, its probability falling at most to 0.400"
+        in words
+    )
+    assert words.endswith("(without case 3); the accidents whose removal changes it: 5.")
+    steady = closing.sensitivity_words(table[table["effect"] == "a"], [])
+    assert "stays under all 2 changes" in steady and steady.endswith(
+        "no single accident's removal changes it."
+    )
