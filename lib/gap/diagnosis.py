@@ -218,7 +218,7 @@ def _robust_answer(accidents, vehicles, detection, calibration, n_boot, seed, n_
     misfit_p = bank.p_value("robust_misfit")
     effect = decide(robust_post, p_value)
     effect_misfit_p = None
-    if effect != "none" and misfit_p <= ALPHA:
+    if effect != "none":
         fitted = fit_nested(design, robust_base, effect, outliers=outliers)
         effect_misfit_p = model_misfit(accidents, vehicles, fitted, n_boot, seed, n_jobs, outliers).p_value()
     _, _, inlier = outliers.combine(loglik(robust_base.params, design))
@@ -262,7 +262,7 @@ def check(
     design, base, effect = detection.design, detection.base, naming.effect
     misfit_p = calibration.misfit_p
     effect_misfit_p = None
-    if effect != "none" and misfit_p <= ALPHA:
+    if effect != "none":  # the verdict needs the named effect's own fit, whatever the baseline's
         effect_misfit_p = model_misfit(
             accidents, vehicles, detection.fits[effect], n_boot, seed, n_jobs
         ).p_value()

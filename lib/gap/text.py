@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from lib.gap.checks.verdict import MISFIT_VERDICTS, VERDICT_WORDS
+from lib.gap.inference.null_tables import ALPHA
 from lib.gap.model import effects
 from lib.ranges import PLAUSIBLE, SHARED
 
@@ -217,15 +218,18 @@ def primary_answer(diag):
             f"detected (p = {cal.p_value:.3f}): the primary answer is that no unmodelled effect is needed"
         )
     elif chk.verdict == "undecided":
+        own = "not measured" if chk.effect_misfit_p is None else f"rejected, p = {chk.effect_misfit_p:.3f}"
         text = (
-            f"{effect} is detected (p = {cal.p_value:.3f}) but the baseline's misfit is not rejected "
-            f"(p = {chk.misfit_p:.3f}): the primary answer is that these data cannot tell"
+            f"{effect} is detected (p = {cal.p_value:.3f}) but its own fit is {own}, while the baseline's "
+            f"misfit is not rejected (p = {chk.misfit_p:.3f}): the primary answer is that these data "
+            "cannot tell"
         )
     elif chk.verdict == "explained":
+        baseline = "does not fit" if chk.misfit_p <= ALPHA else "is not rejected by the omnibus misfit test"
         text = (
-            f"The baseline does not fit the {n} accidents (its misfit p = {chk.misfit_p:.3f}), and {effect} "
-            f"explains it (its own misfit p = {chk.effect_misfit_p:.3f}, detection p = {cal.p_value:.3f}): "
-            f"the primary answer is {effect}"
+            f"{effect} is detected (p = {cal.p_value:.3f}) and its own fit is not rejected (its misfit "
+            f"p = {chk.effect_misfit_p:.3f}; the baseline {baseline}, p = {chk.misfit_p:.3f}): it explains "
+            f"the {n} accidents, and the primary answer is {effect}"
         )
     elif effect != "none":
         text = (

@@ -32,7 +32,7 @@ def made(verdict="unexplained", misfit_p=0.025, effect_misfit_p=0.04, rests_on=(
     ("verdict", "words"),
     [
         ("unexplained", "does not repair it"),
-        ("explained", "explains it"),
+        ("explained", "explains the 3 accidents"),
         ("fits", "no unmodelled effect is needed"),
         ("undecided", "cannot tell"),
     ],

@@ -11,6 +11,10 @@ def test_the_four_verdicts():
     assert verdict(True, "none", None) == "unexplained"
     assert verdict(True, "struck_rolling", True) == "unexplained"  # the effect's own fit rejected too
     assert verdict(True, "struck_rolling", False) == "explained"
+    # The targeted test detected it and its own fit stands: explained, even with the omnibus misfit
+    # test not rejecting the baseline (the usual pattern of a real effect: the targeted test is stronger).
+    assert verdict(False, "struck_rolling", False) == "explained"
+    assert verdict(False, "struck_rolling", True) == "undecided"
     assert set(MISFIT_VERDICTS) == {"fits", "explained", "unexplained", "undecided"}
 
 
