@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from lib.gap.checks.location import present_parameters, range_end
 from lib.gap.checks.verdict import MISFIT_VERDICTS, VERDICT_WORDS
 from lib.gap.inference.null_tables import ALPHA
 from lib.gap.model import effects
 from lib.ranges import PLAUSIBLE, SHARED
 
 __all__ = [
-    "EDGE_TOLERANCE",
     "PARAMETER_WORDS",
     "cases_words",
     "found_sentences",
@@ -26,9 +26,6 @@ __all__ = [
     "summary",
     "without_sentence",
 ]
-
-EDGE_TOLERANCE = 0.01
-"""A value within this share of its range's width from an end lies at that end."""
 
 PARAMETER_WORDS = {
     "mu_icy": "the median friction on ice",
@@ -113,9 +110,8 @@ def cases_words(cases):
     return f"cases {', '.join(cases[:-1])} and {cases[-1]}"
 
 
-def _end(value, low, high, tol=EDGE_TOLERANCE):
-    span = high - low
-    return "top" if high - value <= tol * span else "bottom" if value - low <= tol * span else ""
+def _end(value, low, high):
+    return {"upper": "top", "lower": "bottom", "": ""}[range_end(value, low, high)]
 
 
 def _unit(unit):
@@ -163,12 +159,7 @@ def range_edges(diag, effect=None, compact=False):
     """
     effect = diag.naming.effect if effect is None else effect
     phrases = []
-    present = set(np.asarray(diag.design.surface).tolist())
-    keys = [
-        k
-        for k in SHARED
-        if not ((k == "mu_icy" and 0 not in present) or (k == "mu_snowy" and 1 not in present))
-    ]
+    keys = present_parameters(diag.design)
 
     def at_end(k, value, free=None):
         lo, hi = PLAUSIBLE[k]

@@ -20,13 +20,36 @@ from lib.gap.model import effects
 from lib.ranges import BASE, PLAUSIBLE
 
 __all__ = [
+    "EDGE_SHARE",
     "breakdown",
     "parameter_edges",
+    "present_parameters",
+    "range_end",
     "where_it_lies",
 ]
 
 
-def parameter_edges(design, base, tol=0.01):
+EDGE_SHARE = 0.01
+"""A value within this share of its range's width from an end of the range lies at that end."""
+
+
+def range_end(value, low, high, tol=EDGE_SHARE):
+    """Which end of ``[low, high]`` ``value`` lies at: ``lower``, ``upper`` or ``""`` (neither)."""
+    span = high - low
+    return "lower" if value - low <= tol * span else "upper" if high - value <= tol * span else ""
+
+
+def present_parameters(design):
+    """The shared parameters a table's data bear on: a surface's friction only if it has accidents."""
+    present = set(np.asarray(design.surface).tolist())
+    return [
+        k
+        for k in BASE
+        if not ((k == "mu_icy" and 0 not in present) or (k == "mu_snowy" and 1 not in present))
+    ]
+
+
+def parameter_edges(design, base, tol=EDGE_SHARE):
     """The baseline's parameters against their plausible ranges, and where they go unbounded.
 
     Returns
@@ -38,15 +61,12 @@ def parameter_edges(design, base, tol=0.01):
     """
     wide = fit(design, start=base.params, kind="physical")
     rows = []
-    present = set(design.surface.tolist())
-    for k in BASE:
-        if (k == "mu_icy" and 0 not in present) or (k == "mu_snowy" and 1 not in present):
-            continue
+    for k in present_parameters(design):
         lo, hi = PLAUSIBLE[k]
         value = getattr(base.params, k)
         free = getattr(wide.params, k)
         span = hi - lo
-        at_edge = "lower" if value - lo <= tol * span else "upper" if hi - value <= tol * span else ""
+        at_edge = range_end(value, lo, hi, tol)
         beyond = "below" if free < lo - tol * span else "above" if free > hi + tol * span else ""
         rows.append(
             {

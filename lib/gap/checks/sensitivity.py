@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import pandas as pd
 
+from lib.gap.checks.location import EDGE_SHARE, range_end
 from lib.gap.inference.fitting import fit, null_magnitude
 from lib.gap.inference.posterior import model_posterior, posterior_from_log_bf, prior_shares
 from lib.gap.model import effects
 from lib.gap.model.likelihood import Outliers
 
 __all__ = [
-    "EDGE_SHARE",
     "OUTLIER_SHARES",
     "PRIORS_NONE",
     "answer_sensitivity",
@@ -36,8 +36,6 @@ PRIORS_NONE = (0.1, 0.5, 0.9)
 """Prior probabilities of "none" the answer is recomputed at."""
 OUTLIER_SHARES = (1 / 39, 1 / 19, 1 / 9)
 """Prior shares of outlying accidents the robust answer is recomputed at (about 2.5, 5 and 10 %)."""
-EDGE_SHARE = 0.01
-"""An interval's end within this share of its range's width from the range's end reaches it."""
 
 
 def headline(probabilities):
@@ -137,7 +135,9 @@ def prior_limited(posterior, level, menu=None, tol=EDGE_SHARE):
     for eid in menu or effects.MENU:
         lo, hi = effects.get(eid).realistic
         low, _, high = posterior.interval(eid, level)
-        null, span = null_magnitude(eid), tol * (hi - lo)
-        if (hi - high <= span and abs(hi - null) > span) or (low - lo <= span and abs(lo - null) > span):
+        # The end the interval reaches, unless it is the null's end ("perhaps none").
+        null_end = range_end(null_magnitude(eid), lo, hi, tol)
+        ends = {range_end(high, lo, hi, tol), range_end(low, lo, hi, tol)} - {"", null_end}
+        if ends:
             limited.append(eid)
     return limited

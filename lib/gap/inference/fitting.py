@@ -13,7 +13,7 @@ from scipy.optimize import brentq, minimize
 from scipy.stats import chi2
 
 from lib.gap.model import effects
-from lib.gap.model.likelihood import Params, loglik_and_grad
+from lib.gap.model.likelihood import Params, loglik_and_grad, mixture_terms
 from lib.ranges import BASE, PHYSICAL, PLAUSIBLE, START
 
 __all__ = [
@@ -127,12 +127,8 @@ def fit(
         evals += 1
         ll, g = loglik_and_grad(Params.from_vector(x, effect), design, cache)
         if mixed:
-            # log((1 - f) p_i(0) + f p_i(m)); each part's gradient weighted by its share of the accident
             ll0, g0 = loglik_and_grad(Params.from_vector(x, "none"), design, base_cache)
-            a, b = np.log1p(-fraction) + ll0, np.log(fraction) + ll
-            ll = np.logaddexp(a, b)
-            acted = np.exp(b - ll)[:, None]
-            g = (1.0 - acted) * np.pad(g0, ((0, 0), (0, g.shape[1] - g0.shape[1]))) + acted * g
+            ll, g, _ = mixture_terms(fraction, ll0, g0, ll, g)
         if outliers is None:
             value, grad = -np.sum(ll), -g.sum(axis=0)
         else:

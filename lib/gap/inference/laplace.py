@@ -19,6 +19,7 @@ from scipy.special import expit, logit
 
 from lib.gap.model import layout
 from lib.gap.model.likelihood import Params, loglik_kernel_call
+from lib.gap.model.likelihood import mixture_terms as combine_mixture
 from lib.ranges import BASE, PLAUSIBLE, START
 
 __all__ = [
@@ -115,19 +116,15 @@ def log_posterior_and_grad(space, design, effect, magnitude, u, cache):
 
 
 def mixture_terms(fraction, th, design, values, grads, cache):
-    """Per accident, the effect with probability ``fraction`` and the baseline otherwise.
-
-    ``log((1 - f) p_i(0) + f p_i(m))`` and its gradient, weighting each part's by its
-    share of the accident's likelihood (the baseline's mode cache is its own).
-    """
+    """Per accident, the effect with probability ``fraction`` and the baseline otherwise
+    (:func:`lib.gap.model.likelihood.mixture_terms`; the baseline's mode cache is its own)."""
     base_th = th.copy()
     base_th[layout.P_MAGNITUDE] = 0.0
     out0 = loglik_kernel_call(layout.EFFECT_NONE, base_th, design, cache, 1e-6, layout.GRAD_SHARED)
-    a = np.log1p(-fraction) + out0[:, layout.G_VALUE] if fraction < 1.0 else np.full(design.n, -np.inf)
-    b = np.log(fraction) + values if fraction > 0.0 else np.full(design.n, -np.inf)
-    total = np.logaddexp(a, b)
-    acted = np.exp(b - total)
-    return total, (1.0 - acted)[:, None] * out0[:, layout.G_GRAD :] + acted[:, None] * grads
+    total, grad, _ = combine_mixture(
+        fraction, out0[:, layout.G_VALUE], out0[:, layout.G_GRAD :], values, grads
+    )
+    return total, grad
 
 
 def acted_probability(fraction, params, design):

@@ -32,6 +32,7 @@ __all__ = [
     "loglik_and_grad",
     "loglik_kernel_call",
     "magnitude_step",
+    "mixture_terms",
     "node_terms",
     "predict",
     "speed_nodes",
@@ -151,6 +152,27 @@ class Outliers:
         inlier = np.exp(a - total)
         grad = None if grads is None else (inlier[:, None] * grads).sum(axis=0)
         return total, grad, inlier
+
+
+def mixture_terms(fraction, base_values, base_grads, values, grads):
+    """Per accident, the effect with probability ``fraction`` and the baseline otherwise.
+
+    ``log((1 - f) p_i(0) + f p_i(m))``, and its gradient with each part's weighted by its share of
+    the accident's likelihood (the baseline's gradient has no magnitude column: it is padded with 0).
+
+    Returns
+    -------
+    values : array (n,)
+    grads : array (n, k)
+    acted : array (n,)
+        Each accident's probability that the effect acted there, at these parameters.
+    """
+    a = np.log1p(-fraction) + base_values if fraction < 1.0 else np.full(len(values), -np.inf)
+    b = np.log(fraction) + values if fraction > 0.0 else np.full(len(values), -np.inf)
+    total = np.logaddexp(a, b)
+    acted = np.exp(b - total)
+    base_grads = np.pad(base_grads, ((0, 0), (0, grads.shape[1] - base_grads.shape[1])))
+    return total, (1.0 - acted)[:, None] * base_grads + acted[:, None] * grads, acted
 
 
 def forward(p, design, speed, z):
