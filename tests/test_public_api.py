@@ -26,6 +26,7 @@ GAP = {
     "PHYSICAL",
     "PLAUSIBLE",
     "START",
+    "answer",
     "CrossValidation",
     "Design",
     "Diagnosis",
@@ -247,11 +248,12 @@ def test_no_subpackage_of_gap_holds_more_than_eight_modules():
 
 
 def test_imports_run_one_way_inside_gap():
-    """``model`` <- ``inference`` <- ``checks`` <- ``diagnosis``/``result`` <- ``validation``."""
+    """``model`` <- ``inference`` <- ``checks``/``answer`` <- ``diagnosis``/``result`` <- ``validation``."""
     floor = {
         "model": 0,
         "inference": 1,
         "checks": 2,
+        "answer": 2,
         "diagnosis": 3,
         "result": 3,
         "text": 3,

@@ -81,6 +81,8 @@ Layout, in the order the method runs (each subpackage lists its modules):
   ``crash_tests``   the implied restitution beside published crash tests (``data/restitution_tests.csv``)
   ``power``         what the design could have seen: power per effect, accidents needed
   ``next_measurement`` which extra measurement would settle the answer (simulated from the candidates)
+  ``sensitivity``   how the one answer moves under each prior, range and accident left out
+``answer``        the one answer: one posterior over effect x scope x error model
 ``diagnosis``     the diagnosis in stages: detect, calibrate, name, measure the gap, check (:func:`diagnose`)
 ``result``        what each stage found, and the whole answer (:class:`Diagnosis`: text, JSON, record)
 ``text``          the answer in words, built from the run (the summary, the index's "What we found")
@@ -91,11 +93,11 @@ Layout, in the order the method runs (each subpackage lists its modules):
   ``scoring``       the campaign scored against its withheld truths and the targets
   ``wrong_models``  the campaign under wrong nuisance models (friction patches, heavy-tailed errors, ...)
 
-Imports run one way: ``model`` <- ``inference`` <- ``checks`` <- ``diagnosis`` <- ``validation``;
+Imports run one way: ``model`` <- ``inference`` <- ``checks``/``answer`` <- ``diagnosis`` <- ``validation``;
 rates and intervals come from :mod:`lib.stats`, below the whole package.
 """
 
-from lib.gap import closing, text
+from lib.gap import answer, closing, text
 from lib.gap.checks import anomalies, crash_tests, mixtures, next_measurement, power
 from lib.gap.checks.location import breakdown, parameter_edges, where_it_lies
 from lib.gap.checks.power import design_power
@@ -146,6 +148,7 @@ __all__ = [
     "NullBank",
     "Params",
     "anomalies",
+    "answer",
     "bootstrap_null",
     "bounds",
     "breakdown",

@@ -13,7 +13,15 @@ import numpy as np
 
 from lib.gap.checks.anomalies import ANOMALY_P
 from lib.gap.inference.null_tables import ALPHA, critical_value
-from lib.gap.text import misfit_margin, primary_answer, range_edges, robust_sentence, without_sentence
+from lib.gap.text import (
+    answer_sentence,
+    misfit_margin,
+    primary_answer,
+    range_edges,
+    robust_sentence,
+    scoped,
+    without_sentence,
+)
 
 __all__ = ["found_markdown", "sensitivity_words"]
 
@@ -41,12 +49,12 @@ def sensitivity_words(table, decisive):
     """
     first = table.iloc[0]
     rest = table.iloc[1:]
-    moved = rest[rest["effect"] != first["effect"]]
-    kept = rest[rest["effect"] == first["effect"]]
-    text = f"The headline answer, {first['effect']} ({first['probability']:.3f}), "
+    same = (rest["effect"] == first["effect"]) & (rest["scope"] == first["scope"])
+    moved, kept = rest[~same], rest[same]
+    text = f"The answer, {scoped(first['effect'], first['scope'])} ({first['probability']:.3f}), "
     if len(moved):
         text += "changes under " + "; ".join(
-            f"{r.change} (to {r.effect}, {r.probability:.3f})" for r in moved.itertuples()
+            f"{r.change} (to {scoped(r.effect, r.scope)}, {r.probability:.3f})" for r in moved.itertuples()
         )
     else:
         text += f"stays under all {len(rest)} changes"
@@ -109,6 +117,7 @@ def found_markdown(
         else f"{margin['margin_sd']:.1f} null standard deviations above the mean of "
         f"{margin['n_null']} null tables"
     )
+    bullets.append(f"**The one answer.** {answer_sentence(diag.space)}")
     bullets.append(
         f"**Verdict: {chk.verdict}.** {primary_answer(diag)} The misfit statistic lies {beyond}. "
         f"The detection: log summed Bayes factor {cal.statistic:.1f}, p = {cal.p_value:.3f} "

@@ -16,8 +16,9 @@ import numpy as np
 import pandas as pd
 
 from lib.gap import text
+from lib.gap.answer import model_space
 from lib.gap.checks.anomalies import as_json
-from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, headline, prior_limited
+from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, prior_limited
 from lib.gap.checks.verdict import MISFIT_VERDICTS
 from lib.gap.inference.crossval import share_removed
 from lib.gap.inference.null_tables import ALPHA
@@ -256,17 +257,21 @@ class Diagnosis:
         return self.posterior.probabilities
 
     @functools.cached_property
+    def space(self):
+        """The one model space: effect x scope x error model (:func:`lib.gap.answer.model_space`;
+        computed once, on first use)."""
+        return model_space(self.design, self.detection.base.params, prior_none=self.posterior.prior["none"])
+
+    @functools.cached_property
     def sensitivity(self):
-        """The headline answer under each change of an assumption
-        (:func:`lib.gap.checks.sensitivity.answer_sensitivity`; computed once, on first use)."""
-        return answer_sensitivity(self)
+        """The one answer under each change of an assumption, each accident left out among them
+        (:func:`lib.gap.checks.sensitivity.answer_sensitivity`; computed once, on first use, on all
+        cores)."""
+        return answer_sensitivity(self.design, self.detection.base.params, self.space, n_jobs=-1)
 
     def decisive_cases(self):
-        """The accidents without which the headline answer is another model (none: no nested folds)."""
-        if self.gap.nested is None:
-            return []
-        answer = headline(self.probabilities)[0]
-        return decisive_cases(self.design.case, self.gap.nested.fold_probabilities, answer)
+        """The accidents without which the one answer is another (effect, scope)."""
+        return decisive_cases(self.sensitivity)
 
     def credible_set(self):
         return self.posterior.credible_set(self.credible_level)
@@ -319,6 +324,8 @@ class Diagnosis:
             "vehicle_posterior": self.posterior.vehicle_posterior(),
             "upper_limits": self.upper_limits(),
             "prior_limited": self.prior_limited(),
+            "answer": self.space.answer(),
+            "hypotheses": self.space.hypotheses.to_dict(orient="records"),
             "sensitivity": self.sensitivity.to_dict(orient="records"),
             "decisive_cases": self.decisive_cases(),
             "power": None

@@ -16,13 +16,16 @@ from lib.gap.model import effects
 from lib.ranges import PLAUSIBLE, SHARED
 
 __all__ = [
+    "ERROR_MODEL_WORDS",
     "PARAMETER_WORDS",
+    "answer_sentence",
     "cases_words",
     "found_sentences",
     "misfit_margin",
     "primary_answer",
     "range_edges",
     "robust_sentence",
+    "scoped",
     "summary",
     "without_sentence",
 ]
@@ -267,9 +270,49 @@ def without_sentence(without):
     return "Sensitivity check, " + "; ".join(parts) + "."
 
 
+ERROR_MODEL_WORDS = {"gauss": "Gaussian errors", "outlier": "an outlier component"}
+
+
+def _probability(p):
+    return f"{p:.3f}" if p >= 0.0005 else "< 0.001"
+
+
+def scoped(effect, scope):
+    """An (effect, scope) in words: the scope said only where the effect acts in a share."""
+    return f"{effect} (in a share of the accidents)" if scope == "share" else effect
+
+
+def answer_sentence(space):
+    """The one answer over effect x scope x error model, in one sentence.
+
+    Parameters
+    ----------
+    space : lib.gap.answer.ModelSpace
+
+    Returns
+    -------
+    str
+    """
+    answer = space.answer()
+    errors = ", ".join(
+        f"{ERROR_MODEL_WORDS[e]} {_probability(p)}"
+        for e, p in sorted(answer["error_model_probabilities"].items(), key=lambda kv: -kv[1])
+    )
+    alone = "; ".join(
+        f"with {ERROR_MODEL_WORDS[e]} alone, {scoped(a['effect'], a['scope'])} "
+        f"({_probability(a['probability'])})"
+        for e, a in answer["by_error_model"].items()
+    )
+    return (
+        f"The one answer, over every effect, its scope and {len(answer['by_error_model'])} error models: "
+        f"{scoped(answer['effect'], answer['scope'])}, probability {_probability(answer['probability'])} "
+        f"(the error models: {errors}); {alone}."
+    )
+
+
 def found_sentences(diag, without=None):
-    """The "What we found" sentences of the report's index: the primary answer and what it rests on,
-    the sensitivity checks with their answers, and any fit at its range's edge.
+    """The "What we found" sentences of the report's index: the one answer, the primary answer and
+    what it rests on, the sensitivity checks with their answers, and any fit at its range's edge.
 
     Parameters
     ----------
@@ -280,9 +323,14 @@ def found_sentences(diag, without=None):
     Returns
     -------
     list of str
-        At most four sentences, effect identifiers as they are (the page writes them in words).
+        At most five sentences, effect identifiers as they are (the page writes them in words).
     """
-    sentences = [primary_answer(diag), robust_sentence(diag), without_sentence(without)]
+    sentences = [
+        answer_sentence(diag.space),
+        primary_answer(diag),
+        robust_sentence(diag),
+        without_sentence(without),
+    ]
     edges = range_edges(diag, compact=True)
     if edges:
         sentences.append(f"At a range's edge: {'; '.join(edges)}.")

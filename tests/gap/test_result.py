@@ -23,6 +23,7 @@ from lib.gap.model.synth import generate
 from lib.gap.result import VERDICT_KEYS, Calibration, Checks, Detection, Diagnosis, GapMeasure, Naming
 from lib.ranges import BASE, START
 from tests.conftest import run_cli
+from tests.gap.test_answer import hand_made
 
 
 # Through the command line: the JSON interface of a whole diagnosis.
@@ -77,12 +78,21 @@ def test_cli_diagnose_json(tmp_path, accidents, vehicles):
     assert set(out["robust"]["outlier_probability"]) == {str(c) for c in table["case"]}
     assert all(0.0 <= p <= 1.0 for p in out["robust"]["outlier_probability"].values())
     assert {"name", "value", "low", "high", "unit"} <= set(out["magnitude"])
-    # The answer's sensitivity: as fitted, three priors of none, three outlier shares, each case left out.
+    # The one answer over effect x scope x error model, and its sensitivity (each case left out among it).
+    assert sum(h["probability"] for h in out["hypotheses"]) == pytest.approx(1.0)
+    assert {h["error_model"] for h in out["hypotheses"]} == {"gauss", "outlier"}
+    answer = out["answer"]
+    assert answer["effect"] in out["posterior"] and answer["scope"] in ("all", "share")
+    assert sum(answer["error_model_probabilities"].values()) == pytest.approx(1.0)
     rows = out["sensitivity"]
-    assert len(rows) == 1 + 3 + 3 + len(table) and rows[0]["change"] == "none (as fitted)"
+    assert rows[0]["change"] == "none (as computed)" and rows[0]["probability"] == pytest.approx(
+        answer["probability"]
+    )
     assert all(0.0 < r["probability"] <= 1.0 and r["effect"] in out["posterior"] for r in rows)
-    left_out = {int(r["change"].split()[-1]): r["effect"] for r in rows if r["change"].startswith("without")}
-    assert out["decisive_cases"] == [c for c, e in left_out.items() if e != rows[0]["effect"]]
+    left_out = {int(r["change"].split()[-1]): r for r in rows if r["change"].startswith("without")}
+    assert sorted(left_out) == sorted(table["case"])
+    first = (answer["effect"], answer["scope"])
+    assert out["decisive_cases"] == [c for c, r in left_out.items() if (r["effect"], r["scope"]) != first]
     assert set(out["prior_limited"]) <= set(effects.MENU)
     assert len(out["ranking"]) == len(effects.MENU)
     assert all({"effect", "gap_after_m", "score"} <= set(r) for r in out["ranking"])
@@ -238,8 +248,9 @@ def test_the_summary_says_the_verdict_the_answer_and_what_it_rests_on():
 def test_the_json_is_plain_and_the_record_keeps_the_index_keys():
     d = diagnosis(anomalies=[Anomaly(5, 0.001, True, (1.1, 1.3), False, ("e 1.2 needed",))])
     d.__dict__["sensitivity"] = pd.DataFrame(  # the hand-made stages have no design to refit on
-        [{"change": "none (as fitted)", "effect": "struck_rolling", "scope": "all", "probability": 0.7}]
+        [{"change": "none (as computed)", "effect": "struck_rolling", "scope": "all", "probability": 0.7}]
     )
+    d.__dict__["space"] = hand_made()
     out = d.to_json()
     json.dumps(jsonable(out), allow_nan=False)  # as the command line prints it
     assert set(VERDICT_KEYS) <= set(out) and out["effect"] == "struck_rolling"
@@ -253,7 +264,10 @@ def test_the_json_is_plain_and_the_record_keeps_the_index_keys():
     before = out["gap_by_observable"]["striking_rest_m"]["before"]
     assert before == pytest.approx(np.sqrt(3)) and out["gap_by_observable"]["striking_rest_m"]["after"] == 1.0
     assert out["n_bootstrap"] == 19 and out["rests_on_cases"] == [2]
-    assert out["sensitivity"][0]["effect"] == "struck_rolling" and out["decisive_cases"] == []  # no folds
+    assert (
+        out["sensitivity"][0]["effect"] == "struck_rolling" and out["decisive_cases"] == []
+    )  # none left out
+    assert out["answer"] == hand_made().answer() and len(out["hypotheses"]) == 8
     crash = pd.DataFrame(
         [
             {

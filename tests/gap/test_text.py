@@ -15,7 +15,30 @@ from lib.gap.inference.null_tables import NullBank, Track
 from lib.gap.model.likelihood import Params
 from lib.gap.result import Calibration
 from lib.ranges import PLAUSIBLE, START
+from lib.gap.result import Diagnosis
+from tests.gap.test_answer import hand_made
 from tests.gap.test_result import diagnosis
+
+
+@pytest.fixture(autouse=True)
+def _hand_made_space(monkeypatch):
+    """The hand-made stages have no design to compute the model space on: a stated one stands in."""
+    monkeypatch.setattr(Diagnosis, "space", property(lambda self: hand_made()))
+
+
+def test_the_one_answer_comes_first_with_its_error_models_and_each_alone():
+    d = made()
+    first = text.found_sentences(d)[0]
+    answer = hand_made().answer()
+    assert first.startswith(
+        "The one answer, over every effect, its scope and 2 error models: struck_rolling (in a share of "
+        f"the accidents), probability {answer['probability']:.3f}"
+    )
+    for e, a in answer["by_error_model"].items():
+        assert f"with {text.ERROR_MODEL_WORDS[e]} alone, {text.scoped(a['effect'], a['scope'])}" in first
+    assert closing.found_markdown(d).startswith(f"* **The one answer.** {first}")
+    tiny = text.answer_sentence(hand_made(gauss_shift=-20.0))
+    assert "Gaussian errors < 0.001" in tiny
 
 
 def with_checks(d, **changes):
@@ -39,20 +62,20 @@ def made(verdict="unexplained", misfit_p=0.025, effect_misfit_p=0.04, rests_on=(
 )
 def test_the_primary_answer_states_its_verdict_with_the_runs_numbers(verdict, words):
     d = made(verdict=verdict, misfit_p=0.037)
-    first = text.found_sentences(d)[0]
+    first = text.found_sentences(d)[1]
     assert words in first
     assert "0.037" in re.findall(r"p = (\d\.\d{3})", first)
     assert first.endswith("the detection rests on case 2.")
     changed = made(verdict=verdict, misfit_p=0.012)
-    assert "0.012" in text.found_sentences(changed)[0] and "0.037" not in text.found_sentences(changed)[0]
+    assert "0.012" in text.found_sentences(changed)[1] and "0.037" not in text.found_sentences(changed)[1]
 
 
 def test_every_case_the_detection_rests_on_and_every_left_out_set_is_named():
     d = made(rests_on=(2, 8, 13))
-    assert "rests on cases 2, 8 and 13." in text.found_sentences(d)[0]
+    assert "rests on cases 2, 8 and 13." in text.found_sentences(d)[1]
     other = dataclasses.replace(d, naming=dataclasses.replace(d.naming, effect="none"))
     without = {(2,): other, (8,): d, (2, 8): other}
-    line = text.found_sentences(d, without=without)[1]
+    line = text.found_sentences(d, without=without)[2]
     assert line.startswith("Sensitivity check, without case 2, nothing is named")
     assert "without case 8, struck_rolling is named" in line and "without cases 2 and 8, nothing" in line
 
@@ -139,24 +162,22 @@ def test_the_closing_section_lists_every_anomalous_accident_and_says_a_flat_mixt
 def test_the_sensitivity_sentence_names_every_change_that_moves_the_answer_and_the_weakest_that_keeps_it():
     table = pd.DataFrame(
         [
-            ("none (as fitted)", "a", "all", 0.99),
+            ("none (as computed)", "a", "all", 0.99),
             ("prior of none 0.9", "none", "all", 0.6),
             ("without case 3", "a", "all", 0.4),
-            ("without case 5", "b", "all", 0.5),
+            ("without case 5", "a", "share", 0.5),
             ("without case 7", "a", "all", 0.8),
         ],
         columns=["change", "effect", "scope", "probability"],
     )
     words = closing.sensitivity_words(table, [5])
-    assert words.startswith(
-        "The headline answer, a (0.990), changes under prior of none 0.9 (to none, 0.600); "
-    )
+    assert words.startswith("The answer, a (0.990), changes under prior of none 0.9 (to none, 0.600); ")
     assert (
-        "without case 5 (to b, 0.500); it stays under the other 2, its probability falling at most to 0.400"
-        in words
+        "without case 5 (to a (in a share of the accidents), 0.500); it stays under the other 2, its "
+        "probability falling at most to 0.400" in words
     )
     assert words.endswith("(without case 3); the accidents whose removal changes it: 5.")
-    steady = closing.sensitivity_words(table[table["effect"] == "a"], [])
+    steady = closing.sensitivity_words(table[table["scope"] == "all"].iloc[[0, 2, 3]], [])
     assert "stays under all 2 changes" in steady and steady.endswith(
         "no single accident's removal changes it."
     )

@@ -27,6 +27,7 @@ __all__ = [
     "PARTIAL",
     "Partial",
     "partial_effect",
+    "share_evidence",
 ]
 
 PARTIAL = ("struck_rolling", "lockup_delay")
@@ -47,6 +48,54 @@ class Partial:
     acted: dict  # case -> posterior probability that the effect acted there
 
 
+def share_evidence(design, start, effect, fractions=FRACTIONS, outliers=None, ranges=None):
+    """The evidence of ``effect`` acting in a share of the accidents, the share uniform over 0-1.
+
+    Parameters
+    ----------
+    design : Design
+    start : Params
+        Where each Laplace search starts (the baseline fitted with the same likelihood).
+    effect : str
+        One of :data:`PARTIAL`.
+    fractions : sequence of float
+        Nodes of the share, from 0 to 1 (trapezoid weights).
+    outliers : lib.gap.model.likelihood.Outliers, optional
+        The robust likelihood.
+    ranges : dict, optional
+        Prior ranges in place of the stated ones (:func:`lib.gap.inference.evidence.effect_evidence`).
+
+    Returns
+    -------
+    log_bf : float
+        Against the baseline under the same likelihood. [nats]
+    node_log_bf : array
+        At each node (0 at ``f = 0``; at ``f = 1`` the effect in every accident). [nats]
+    evidences : dict
+        ``{f: Evidence}`` at the nodes above 0.
+    """
+    node_log_bf, evidences = [], {}
+    for f in fractions:
+        if f == 0.0:
+            node_log_bf.append(0.0)
+            continue
+        ev = effect_evidence(
+            design, effect, start, outliers=outliers, fraction=None if f == 1.0 else f, ranges=ranges
+        )
+        evidences[f] = ev
+        node_log_bf.append(ev.log_bf)
+    node_log_bf = np.array(node_log_bf)
+    top = node_log_bf.max()
+    mass = np.exp(node_log_bf - top) * _trapezoid_weights(np.asarray(fractions, float))
+    return float(top + math.log(mass.sum())), node_log_bf, evidences
+
+
+def _trapezoid_weights(grid):
+    w = np.gradient(grid)
+    w[[0, -1]] = 0.5 * np.diff(grid)[[0, -1]]
+    return w
+
+
 def partial_effect(design, base, effect, fractions=FRACTIONS):
     """The mixture version of ``effect`` on ``design`` (see the module text).
 
@@ -62,22 +111,9 @@ def partial_effect(design, base, effect, fractions=FRACTIONS):
     -------
     Partial
     """
-    log_bf = []
-    evidences = {}
-    for f in fractions:
-        if f == 0.0:
-            log_bf.append(0.0)
-            continue
-        ev = effect_evidence(design, effect, base.params, fraction=None if f == 1.0 else f)
-        evidences[f] = ev
-        log_bf.append(ev.log_bf)
-    log_bf = np.array(log_bf)
-    grid = np.asarray(fractions)
-    w = np.gradient(grid)  # trapezoid-like weights on the nodes
-    w[[0, -1]] = 0.5 * np.diff(grid)[[0, -1]]
-    top = log_bf.max()
-    mass = np.exp(log_bf - top) * w
-    total = top + math.log(mass.sum())
+    total, log_bf, evidences = share_evidence(design, base.params, effect, fractions)
+    grid = np.asarray(fractions, float)
+    mass = np.exp(log_bf - log_bf.max()) * _trapezoid_weights(grid)
     p = mass / mass.sum()
     mean = float(np.sum(p * grid))
     cdf = np.cumsum(p)

@@ -1,115 +1,180 @@
-"""How the headline answer moves when an assumption moves: the prior of "none", the outlier
-component's prior share, and each accident left out; the accidents whose removal changes it.
+"""How the one answer moves when an assumption moves, and the accidents whose removal changes it.
 
-The headline answer is the most probable model of the plain posterior (the baseline ``none`` or a
-menu effect, acting in every accident). Each change recomputes it:
+The answer is the most probable (effect, scope) of the model space (:mod:`lib.gap.answer`), summed
+over the error models. Each change recomputes it:
 
-* the prior of ``none``: the same log Bayes factors under another prior (no refit);
-* the outlier share: the robust likelihood refitted and its posterior recomputed at that share;
-* each accident left out: the posterior of the other accidents, as the nested cross-validation
-  computed it (:class:`lib.gap.inference.crossval.NestedCrossValidation`).
-
-The magnitude ranges and the range of ``sigma_d`` are not yet varied here (they need the evidence
-recomputed over other ranges); the fits at a range's edge are said by :func:`lib.gap.text.range_edges`.
+* the prior of ``none`` and the prior of the error models (each alone): the same evidences
+  reweighted (no refit);
+* the outlier share's Beta prior: the outlier component's evidences at the new prior's nodes;
+* ``sigma_d``'s range at its physical bounds (:data:`lib.ranges.PHYSICAL`) in place of the
+  plausible range: every evidence again;
+* each effect's magnitude range halved and doubled (the end away from the null moved, within the
+  effect's fit bounds; a range already at its bound is not doubled): that effect's evidences again;
+* each accident left out: the whole space on the other accidents.
 """
 
 from __future__ import annotations
 
 import pandas as pd
 
+from lib.gap.answer import model_space, outlier_log_z, outlier_share_nodes
 from lib.gap.checks.location import EDGE_SHARE, range_end
-from lib.gap.inference.fitting import fit, null_magnitude
-from lib.gap.inference.posterior import model_posterior, posterior_from_log_bf, prior_shares
+from lib.gap.inference.fitting import null_magnitude
 from lib.gap.model import effects
-from lib.gap.model.likelihood import Outliers
+from lib.parallel import run_parallel
+from lib.ranges import MAGNITUDES, PHYSICAL
 
 __all__ = [
-    "OUTLIER_SHARES",
     "PRIORS_NONE",
+    "SHARE_PRIORS",
     "answer_sensitivity",
     "decisive_cases",
-    "headline",
+    "magnitude_ranges",
     "prior_limited",
 ]
 
 PRIORS_NONE = (0.1, 0.5, 0.9)
 """Prior probabilities of "none" the answer is recomputed at."""
-OUTLIER_SHARES = (1 / 39, 1 / 19, 1 / 9)
-"""Prior shares of outlying accidents the robust answer is recomputed at (about 2.5, 5 and 10 %)."""
+SHARE_PRIORS = ((1.0, 39.0), (1.0, 9.0))
+"""Beta priors of the outlier share the answer is recomputed at (means 2.5 % and 10 %, beside the
+stated 5 %)."""
+COLUMNS = ["change", "effect", "scope", "probability"]
 
 
-def headline(probabilities):
-    """The most probable model and its probability.
+def magnitude_ranges(effect):
+    """The halved and doubled prior ranges of ``effect``'s magnitude: ``[(label, (low, high)), ...]``.
+
+    The end away from the null moves; doubling stops at the effect's fit bound, and a range
+    already there is not doubled.
+    """
+    spec = MAGNITUDES[effect]
+    low, high = spec.realistic
+    null = null_magnitude(effect)
+    out = []
+    far_high = abs(high - null) >= abs(low - null)  # which end is away from the null
+    for label, factor in (("halved", 0.5), ("doubled", 2.0)):
+        if far_high:
+            end = min(null + factor * (high - null), spec.upper)
+            candidate = (low, end)
+        else:
+            end = max(null + factor * (low - null), spec.lower)
+            candidate = (end, high)
+        if candidate != (low, high):
+            out.append((label, candidate))
+    return out
+
+
+def _leave_out(args):
+    design, start, space, k = args
+    kept = [i for i in range(design.n) if i != k]
+    return model_space(
+        design.take(kept),
+        start,
+        space.menu,
+        space.prior_none,
+        space.prior_error,
+        space.share_prior,
+        len(space.share_nodes),
+    ).headline()
+
+
+def answer_sensitivity(design, start, space, leave_out=True, n_jobs=1):
+    """The answer and its probability under each change of an assumption (see the module text).
 
     Parameters
     ----------
-    probabilities : dict
-        ``{model: probability}``.
+    design : Design
+    start : Params
+        The fitted baseline (where the fits start).
+    space : lib.gap.answer.ModelSpace
+        The model space as computed on ``design``.
+    leave_out : bool
+        Also each accident left out (the costly rows).
+    n_jobs : int
+        Local workers for the leave-out rows.
 
     Returns
     -------
-    tuple of (str, float)
+    pandas.DataFrame
+        ``change, effect, scope, probability``.
     """
-    model = max(probabilities, key=probabilities.get)
-    return model, float(probabilities[model])
+    rows = []
+
+    def row(change, other):
+        effect, scope, p = other.headline()
+        rows.append({"change": change, "effect": effect, "scope": scope, "probability": p})
+
+    row("none (as computed)", space)
+    for q in PRIORS_NONE:
+        row(f"prior of none {q:g}", space.reweighted(prior_none=q))
+    for error_model in space.log_z:
+        row(f"{error_model} errors only", space.reweighted(prior_error={error_model: 1.0}))
+    if "outlier" in space.log_z:
+        for prior in SHARE_PRIORS:
+            nodes = outlier_share_nodes(prior, len(space.share_nodes))
+            log_z = {**space.log_z, "outlier": outlier_log_z(design, start, space.menu, nodes)}
+            row(f"outlier share prior Beta({prior[0]:g}, {prior[1]:g})", space.replaced(log_z, prior, nodes))
+    physical = {"sigma_d": PHYSICAL["sigma_d"]}
+    row(
+        f"sigma_d over {physical['sigma_d'][0]:g}-{physical['sigma_d'][1]:g} m (physical)",
+        model_space(
+            design,
+            start,
+            space.menu,
+            space.prior_none,
+            space.prior_error,
+            space.share_prior,
+            len(space.share_nodes),
+            ranges=physical,
+        ),
+    )
+    for eid in space.menu:
+        for label, bounds in magnitude_ranges(eid):
+            moved = model_space(
+                design,
+                start,
+                (eid,),
+                space.prior_none,
+                space.prior_error,
+                space.share_prior,
+                len(space.share_nodes),
+                ranges={eid: bounds},
+            )
+            log_z = {
+                e: {**by_key, **{k: v for k, v in moved.log_z[e].items() if k[0] == eid}}
+                for e, by_key in space.log_z.items()
+            }
+            row(
+                f"{effects.display_name(eid)}: range {label} ({bounds[0]:g}-{bounds[1]:g})",
+                space.replaced(log_z),
+            )
+    if leave_out:
+        heads = run_parallel(_leave_out, [(design, start, space, k) for k in range(design.n)], n_jobs=n_jobs)
+        for case, (effect, scope, p) in zip(design.case, heads, strict=True):
+            rows.append(
+                {"change": f"without case {int(case)}", "effect": effect, "scope": scope, "probability": p}
+            )
+    return pd.DataFrame(rows, columns=COLUMNS)
 
 
-def decisive_cases(cases, fold_probabilities, answer):
-    """The accidents without which the headline answer is another model.
+def decisive_cases(table):
+    """The accidents without which the answer is another (effect, scope).
 
     Parameters
     ----------
-    cases : array of int
-    fold_probabilities : list of dict
-        Per accident, the posterior over the models on the other accidents.
-    answer : str
-        The headline answer on all of them.
+    table : pandas.DataFrame
+        :func:`answer_sensitivity`'s table (its first row: as computed).
 
     Returns
     -------
     list of int
     """
-    return [
-        int(c) for c, probs in zip(cases, fold_probabilities, strict=True) if headline(probs)[0] != answer
-    ]
-
-
-def answer_sensitivity(diag, priors_none=PRIORS_NONE, outlier_shares=OUTLIER_SHARES):
-    """The headline answer and its probability under each change of an assumption.
-
-    Parameters
-    ----------
-    diag : lib.gap.result.Diagnosis
-    priors_none : sequence of float
-    outlier_shares : sequence of float
-        Empty: the robust likelihood is not refitted (the costly rows).
-
-    Returns
-    -------
-    pandas.DataFrame
-        ``change, effect, scope, probability`` (scope ``all``: the effect acts in every accident).
-    """
-    post, design = diag.posterior, diag.design
-    rows = []
-
-    def row(change, probabilities):
-        effect, p = headline(probabilities)
-        rows.append({"change": change, "effect": effect, "scope": "all", "probability": p})
-
-    row("none (as fitted)", post.probabilities)
-    menu = [k for k in post.probabilities if k != "none"]
-    for q in priors_none:
-        row(f"prior of none {q:g}", posterior_from_log_bf(post.log_bf, prior_shares(menu, q)))
-    for share in outlier_shares:
-        outliers = Outliers(share=share)
-        robust = fit(design, start=diag.detection.base.params, outliers=outliers)
-        robust_post = model_posterior(design, robust.params, prior_none=post.prior["none"], outliers=outliers)
-        row(f"outlier component, prior share {share:.3f}", robust_post.probabilities)
-    nested = diag.gap.nested
-    if nested is not None:
-        for case, probs in zip(design.case, nested.fold_probabilities, strict=True):
-            row(f"without case {int(case)}", probs)
-    return pd.DataFrame(rows, columns=["change", "effect", "scope", "probability"])
+    first = table.iloc[0]
+    out = []
+    for r in table.itertuples():
+        if r.change.startswith("without case ") and (r.effect, r.scope) != (first["effect"], first["scope"]):
+            out.append(int(r.change.removeprefix("without case ")))
+    return out
 
 
 def prior_limited(posterior, level, menu=None, tol=EDGE_SHARE):

@@ -133,6 +133,7 @@ def effect_evidence(
     outliers=None,
     fraction=None,
     tolerance=REFINE_TOLERANCE,
+    ranges=None,
 ):
     """The evidence of ``effect`` (or of the baseline, ``none``) on ``design``.
 
@@ -156,12 +157,15 @@ def effect_evidence(
     tolerance : float
         Refinement stops once the interpolation's uncertainty is below this share of the
         integral (``inf``: the nodes only, the tests' cheaper statistic).
+    ranges : dict, optional
+        ``{shared parameter or effect: (low, high)}`` in place of its prior range (a sensitivity).
 
     Returns
     -------
     Evidence
     """
-    space = replace(Space.of(design, fixed, outliers), fraction=fraction)
+    ranges = dict(ranges or {})
+    space = replace(Space.of(design, fixed, outliers, ranges), fraction=fraction)
     cache = np.full(design.n if fraction is None else (2, design.n), np.nan)
     if baseline is None:
         baseline = laplace_log_z(space, design, "none", 0.0, space.to_u(start), cache)
@@ -169,7 +173,7 @@ def effect_evidence(
     empty = np.zeros(0)
     if effect == "none":
         return Evidence("none", log_z0, 0.0, empty, empty, empty, empty)
-    low, high = MAGNITUDES[effect].realistic
+    low, high = ranges.get(effect, MAGNITUDES[effect].realistic)
     known = {}  # magnitude -> (log Z, mode, curvature, log det)
 
     def measure(m, start, curvature, near, expected=None):
@@ -240,15 +244,23 @@ def effect_evidence(
 
 
 def menu_evidence(
-    design, start, menu, fixed=None, n_nodes=N_NODES, outliers=None, tolerance=REFINE_TOLERANCE
+    design, start, menu, fixed=None, n_nodes=N_NODES, outliers=None, tolerance=REFINE_TOLERANCE, ranges=None
 ):
     """The evidence of the baseline and of every effect of ``menu``: ``{id: Evidence}``."""
-    space = Space.of(design, fixed, outliers)
+    space = Space.of(design, fixed, outliers, ranges)
     cache = np.full(design.n, np.nan)
     baseline = laplace_log_z(space, design, "none", 0.0, space.to_u(start), cache)
     out = {"none": effect_evidence(design, "none", start, fixed, baseline=baseline, outliers=outliers)}
     for eid in menu:
         out[eid] = effect_evidence(
-            design, eid, start, fixed, n_nodes, baseline=baseline, outliers=outliers, tolerance=tolerance
+            design,
+            eid,
+            start,
+            fixed,
+            n_nodes,
+            baseline=baseline,
+            outliers=outliers,
+            tolerance=tolerance,
+            ranges=ranges,
         )
     return out

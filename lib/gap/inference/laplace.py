@@ -64,15 +64,17 @@ class Space:
     fraction: float | None = None  # the effect acts in this share of the accidents only (a mixture)
 
     @classmethod
-    def of(cls, design, fixed=None, outliers=None):
+    def of(cls, design, fixed=None, outliers=None, ranges=None):
+        """``ranges``: ``{parameter: (low, high)}`` in place of its plausible range (a sensitivity)."""
         fixed = dict(fixed or {})
+        bounds = {**PLAUSIBLE, **{k: v for k, v in (ranges or {}).items() if k in PLAUSIBLE}}
         present = set(design.surface.tolist())
         absent = {"mu_icy"} if 0 not in present else set()
         absent |= {"mu_snowy"} if 1 not in present else set()
         names = tuple(k for k in BASE if k not in fixed and k not in absent)
         held = Params(**{**START, **fixed}).kernel_vector()
-        low = np.array([PLAUSIBLE[k][0] for k in names])
-        span = np.array([PLAUSIBLE[k][1] - PLAUSIBLE[k][0] for k in names])
+        low = np.array([bounds[k][0] for k in names])
+        span = np.array([bounds[k][1] - bounds[k][0] for k in names])
         return cls(names, low, span, held, np.array([BASE.index(k) for k in names], dtype=int), outliers)
 
     def to_u(self, params):

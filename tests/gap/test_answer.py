@@ -1,0 +1,161 @@
+"""The one model space (lib.gap.answer) and the one answer's sensitivity (lib.gap.checks.sensitivity)."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import beta
+
+from lib.gap.answer import ModelSpace, error_model_log_z, model_space, outlier_log_z, outlier_share_nodes
+from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, magnitude_ranges
+from lib.gap.inference.fitting import fit
+from lib.gap.model.design import design_from_table
+from lib.gap.model.likelihood import Outliers
+from lib.gap.model.synth import generate
+
+MENU = ("struck_rolling", "restitution_speed")
+
+
+def hand_made(gauss_shift=0.0):
+    """A space over a two-effect menu with stated evidences (struck_rolling partial)."""
+    keys = [
+        ("none", "all"),
+        ("struck_rolling", "all"),
+        ("struck_rolling", "share"),
+        ("restitution_speed", "all"),
+    ]
+    gauss = dict(zip(keys, np.array([-10.0, -9.0, -7.0, -8.0]) + gauss_shift, strict=True))
+    outlier = dict(zip(keys, [-9.5, -9.5, -9.0, -9.6], strict=True))
+    return ModelSpace(
+        {"gauss": gauss, "outlier": outlier}, MENU, None, {"gauss": 0.5, "outlier": 0.5}, (1, 19), (0.05,)
+    )
+
+
+def test_the_posterior_over_every_hypothesis_is_one_distribution_with_the_stated_prior():
+    space = hand_made()
+    h = space.hypotheses
+    assert (
+        len(h) == 8
+        and h["probability"].sum() == pytest.approx(1.0)
+        and h["prior"].sum() == pytest.approx(1.0)
+    )
+    # none and each effect a third; struck_rolling's third split between its two scopes; errors halved.
+    prior = h.set_index(["effect", "scope", "error_model"])["prior"]
+    assert prior[("none", "all", "gauss")] == pytest.approx(1 / 6)
+    assert prior[("struck_rolling", "share", "outlier")] == pytest.approx(1 / 12)
+    # Posterior by hand: prior times evidence, normalised.
+    w = {
+        k: prior[k] * math.exp(v)
+        for k, v in h.set_index(["effect", "scope", "error_model"])["log_evidence"].items()
+    }
+    total = sum(w.values())
+    probability = h.set_index(["effect", "scope", "error_model"])["probability"]
+    for k, v in w.items():
+        assert probability[k] == pytest.approx(v / total, rel=1e-12)
+
+
+def test_the_answer_is_summed_over_the_error_models_and_given_under_each_alone():
+    space = hand_made()
+    answer = space.answer()
+    assert (answer["effect"], answer["scope"]) == ("struck_rolling", "share")
+    h = space.hypotheses
+    rows = h[(h["effect"] == "struck_rolling") & (h["scope"] == "share")]
+    assert answer["probability"] == pytest.approx(rows["probability"].sum())
+    assert sum(answer["error_model_probabilities"].values()) == pytest.approx(1.0)
+    # Under the outlier model alone, the evidences are nearly flat and none's larger prior wins.
+    assert answer["by_error_model"]["outlier"]["effect"] == "none"
+    assert answer["by_error_model"]["gauss"]["effect"] == "struck_rolling"
+    # An evidence 20 nats lower under the Gaussian errors: the outlier model carries the answer.
+    low = hand_made(gauss_shift=-20.0).answer()
+    assert low["error_model_probabilities"]["outlier"] > 0.999 and low["effect"] == "none"
+
+
+def test_a_prior_moves_the_answer_without_a_refit_and_bad_priors_are_refused():
+    space = hand_made()
+    assert space.reweighted(prior_none=0.99).headline()[0] == "none"
+    only = space.reweighted(prior_error={"gauss": 1.0})
+    assert set(only.hypotheses["error_model"]) == {"gauss"}
+    with pytest.raises(ValueError, match="sum to 1"):
+        space.reweighted(prior_error={"gauss": 0.7})
+    with pytest.raises(ValueError, match="error-model priors"):
+        space.reweighted(prior_error={"student": 1.0})
+    with pytest.raises(ValueError, match="a, b > 0"):
+        outlier_share_nodes((0.0, 19.0))
+
+
+def test_the_outlier_share_nodes_split_the_prior_into_equal_masses():
+    nodes = outlier_share_nodes((1.0, 19.0), 5)
+    assert beta.cdf(nodes, 1.0, 19.0) == pytest.approx([0.1, 0.3, 0.5, 0.7, 0.9])
+    assert np.all(np.diff(nodes) > 0)
+
+
+def test_magnitude_ranges_move_the_end_away_from_the_null_within_the_fit_bounds():
+    assert magnitude_ranges("restitution_speed") == [("halved", (0.0, 0.1)), ("doubled", (0.0, 0.3))]
+    # Already at its fit bound: only halved.
+    assert magnitude_ranges("struck_rolling") == [("halved", (0.0, 0.45))]
+    assert magnitude_ranges("lockup_delay") == [("halved", (0.0, 0.3)), ("doubled", (0.0, 1.0))]
+
+
+def test_decisive_cases_are_the_left_out_accidents_that_change_effect_or_scope():
+    table = pd.DataFrame(
+        [
+            ("none (as computed)", "a", "share", 0.9),
+            ("prior of none 0.9", "none", "all", 0.6),  # not an accident: not decisive
+            ("without case 3", "a", "share", 0.4),
+            ("without case 5", "a", "all", 0.5),  # same effect, other scope: decisive
+            ("without case 7", "b", "all", 0.8),
+        ],
+        columns=["change", "effect", "scope", "probability"],
+    )
+    assert decisive_cases(table) == [5, 7]
+
+
+@pytest.fixture(scope="module")
+def clean_and_dirty(accidents, vehicles):
+    table = generate(accidents, vehicles, "none", seed=3)[0]
+    dirty = table.copy()
+    dirty.loc[dirty.index[4], "striking_post_impact_m"] = 0.0  # one gross recording error
+    out = {}
+    for label, t in (("clean", table), ("dirty", dirty)):
+        d = design_from_table(t, vehicles)
+        out[label] = (d, fit(d))
+    return out
+
+
+@pytest.mark.slow
+def test_one_gross_recording_error_is_carried_by_the_outlier_error_model(clean_and_dirty):
+    d, base = clean_and_dirty["clean"]
+    clean = model_space(d, base.params).error_model_probabilities()
+    d, base = clean_and_dirty["dirty"]
+    dirty = model_space(d, base.params).error_model_probabilities()
+    assert clean["gauss"] > 0.5  # Occam: the outlier component costs where nothing is outlying
+    assert dirty["outlier"] > 0.99
+
+
+@pytest.mark.slow
+def test_a_concentrated_share_prior_gives_the_fixed_share_evidence(clean_and_dirty):
+    d, base = clean_and_dirty["dirty"]
+    nodes = outlier_share_nodes((500.0, 9500.0), 3)  # 5 % +- 0.2 %
+    spread = outlier_log_z(d, base.params, MENU, nodes, fractions=(0.0, 1.0))
+    fixed = error_model_log_z(d, base.params, MENU, Outliers(share=0.05), fractions=(0.0, 1.0))
+    for key, value in fixed.items():
+        assert spread[key] == pytest.approx(value, abs=0.05)
+
+
+@pytest.mark.slow
+def test_the_sensitivity_recomputes_the_answer_under_each_change(clean_and_dirty):
+    d, base = clean_and_dirty["dirty"]
+    space = model_space(d, base.params, menu=MENU)
+    table = answer_sensitivity(d, base.params, space, leave_out=False)
+    assert table["change"].iloc[0] == "none (as computed)"
+    assert tuple(table.iloc[0][["effect", "scope"]]) == space.headline()[:2]
+    assert table["probability"].iloc[0] == pytest.approx(space.headline()[2])
+    changes = table["change"].tolist()
+    assert "prior of none 0.9" in changes and "gauss errors only" in changes
+    assert any(c.startswith("sigma_d over 0.01-3 m") for c in changes)
+    assert sum(c.startswith("restitution falls with speed: range") for c in changes) == 2
+    assert table["probability"].between(0.0, 1.0).all()
+    # The reweighted rows equal the space reweighted by hand.
+    row = table[table["change"] == "prior of none 0.9"].iloc[0]
+    assert row["probability"] == pytest.approx(space.reweighted(prior_none=0.9).headline()[2])
