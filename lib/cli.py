@@ -116,6 +116,8 @@ def cmd_diagnose(args):
         credible_level=args.credible_level,
         power=not args.no_power,
     )
+    if args.sampler:
+        diag.sampler_checked(seed=args.seed, n_jobs=args.jobs)
     if args.json:
         print_json(diag.to_json())
         return 0
@@ -380,6 +382,11 @@ def build_parser():
     )
     p.add_argument("--credible-level", type=float, default=0.9, help="level of the credible set and limits")
     p.add_argument("--no-power", action="store_true", help="skip the power of the design (faster)")
+    p.add_argument(
+        "--sampler",
+        action="store_true",
+        help="check every hypothesis' evidence by nested sampling (minutes; the JSON's hypotheses show both)",
+    )
     p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("case", help="one accident with intervals: both directions, but-for, sensitivity")

@@ -18,8 +18,12 @@ partial effect's share split evenly between its two scopes, and the error models
 (:data:`PRIOR_ERROR`). The headline answer is the most probable (effect, scope), summed over the
 error models.
 
-Not yet in the space: a Student-t error model, and a nested sampler's check of each evidence
-(issue 19 of the workbook's tracker).
+:func:`sampler_check` computes every hypothesis' evidence again by nested sampling
+(:func:`lib.gap.inference.samplers.nested_log_z`); where the two log Bayes factors against the
+baseline with Gaussian errors differ by more than :data:`SAMPLER_TOLERANCE`, the sampler's is used
+and the table says so.
+
+Not yet in the space: a Student-t error model.
 """
 
 from __future__ import annotations
@@ -36,20 +40,25 @@ from lib.gap.checks.mixtures import FRACTIONS, PARTIAL, share_evidence
 from lib.gap.inference.evidence import menu_evidence
 from lib.gap.inference.fitting import fit
 from lib.gap.inference.posterior import prior_shares
+from lib.gap.inference.samplers import NESTED_LIVE, nested_log_z
 from lib.gap.model import effects
 from lib.gap.model.likelihood import Outliers
+from lib.parallel import run_parallel
 
 __all__ = [
     "ERROR_MODELS",
     "N_SHARE_NODES",
     "OUTLIER_SHARE_PRIOR",
     "PRIOR_ERROR",
+    "REFERENCE",
+    "SAMPLER_TOLERANCE",
     "SCOPES",
     "ModelSpace",
     "error_model_log_z",
     "model_space",
     "outlier_log_z",
     "outlier_share_nodes",
+    "sampler_check",
 ]
 
 ERROR_MODELS = ("gauss", "outlier")
@@ -64,6 +73,10 @@ of its mass below 11 % (assumption: a gross recording error in about one acciden
 N_SHARE_NODES = 5
 """Equal-mass nodes of the quadrature over the outlier share's prior."""
 KEYS = ("effect", "scope", "probability")
+SAMPLER_TOLERANCE = 0.3
+"""Laplace's log Bayes factor is kept where it is within this of the nested sampler's. [nats]"""
+REFERENCE = ("gauss", "none", "all")
+"""The hypothesis the log Bayes factors of the sampler check are taken against."""
 
 
 def outlier_share_nodes(prior=OUTLIER_SHARE_PRIOR, n=N_SHARE_NODES):
@@ -143,12 +156,27 @@ class ModelSpace:
     prior_error: dict
     share_prior: tuple
     share_nodes: tuple
+    sampled: dict | None = None  # {(error model, effect, scope): (Laplace log Z, sampler log Z, its error)}
 
     @property
     def hypotheses(self):
         """One row per hypothesis: ``effect``, ``scope``, ``error_model``, ``log_evidence`` [nats],
-        ``prior``, ``probability`` (summing to 1)."""
-        return _hypothesis_table(self.log_z, self.menu, self.prior_none, self.prior_error)
+        ``prior``, ``probability`` (summing to 1); ``log_evidence_laplace``, ``log_evidence_sampler``,
+        ``sampler_error`` [nats] and ``evidence_from`` (``laplace`` or ``sampler``) once checked
+        (:func:`sampler_check`; None before)."""
+        table = _hypothesis_table(self.log_z, self.menu, self.prior_none, self.prior_error)
+        keys = list(zip(table["error_model"], table["effect"], table["scope"], strict=True))
+        checked = self.sampled or {}
+        table["log_evidence_laplace"] = [
+            checked[k][0] if k in checked else v for k, v in zip(keys, table["log_evidence"], strict=True)
+        ]
+        table["log_evidence_sampler"] = [checked[k][1] if k in checked else None for k in keys]
+        table["sampler_error"] = [checked[k][2] if k in checked else None for k in keys]
+        table["evidence_from"] = [
+            None if k not in checked else ("laplace" if checked[k][0] == v else "sampler")
+            for k, v in zip(keys, table["log_evidence"], strict=True)
+        ]
+        return table
 
     def reweighted(self, prior_none=None, prior_error=None):
         """The same evidences under another prior of ``none`` or of the error models (no refit)."""
@@ -203,6 +231,55 @@ class ModelSpace:
         out = self.hypotheses.sort_values("probability", ascending=False, kind="stable").copy()
         out["effect"] = [effects.display_name(e) for e in out["effect"]]
         return out.reset_index(drop=True)
+
+
+def _sample_one(task):
+    design, error_model, effect, scope, share_prior, nlive, seed = task
+    outliers = Outliers() if error_model == "outlier" else None
+    return nested_log_z(design, effect, scope == "share", outliers, share_prior, nlive, seed)
+
+
+def sampler_check(space, design, nlive=NESTED_LIVE, seed=0, n_jobs=1, tolerance=SAMPLER_TOLERANCE):
+    """The space with every hypothesis' evidence checked by nested sampling (see the module text).
+
+    Each log Bayes factor against :data:`REFERENCE` is compared; where Laplace's and the sampler's
+    differ by more than ``tolerance``, the hypothesis' log evidence becomes the reference's Laplace
+    value plus the sampler's log Bayes factor (the two methods' offsets in absolute log evidence
+    differ by about a nat and cancel in the factor).
+
+    Parameters
+    ----------
+    space : ModelSpace
+    design : Design
+    nlive : int
+        Live points of each nested run.
+    seed : int
+        Seed of the first run (each hypothesis its own: ``seed + k``).
+    n_jobs : int
+        Local workers, one hypothesis each.
+    tolerance : float
+        [nats]
+
+    Returns
+    -------
+    ModelSpace
+    """
+    keys = [(e, eff, sc) for e, by_key in space.log_z.items() for (eff, sc) in by_key]
+    if REFERENCE not in keys:
+        raise ValueError(f"the sampler check needs the reference hypothesis {REFERENCE} in the space")
+    tasks = [(design, e, eff, sc, space.share_prior, nlive, seed + k) for k, (e, eff, sc) in enumerate(keys)]
+    results = dict(zip(keys, run_parallel(_sample_one, tasks, n_jobs=n_jobs), strict=True))
+    ref_laplace = space.log_z[REFERENCE[0]][REFERENCE[1:]]
+    ref_sampler = results[REFERENCE][0]
+    log_z = {e: dict(by_key) for e, by_key in space.log_z.items()}
+    sampled = {}
+    for (e, eff, sc), (z, err) in results.items():
+        laplace = space.log_z[e][(eff, sc)]
+        from_sampler = ref_laplace + (z - ref_sampler)
+        if abs(from_sampler - laplace) > tolerance:
+            log_z[e][(eff, sc)] = from_sampler
+        sampled[(e, eff, sc)] = (laplace, z, err)
+    return replace(space, log_z=log_z, sampled=sampled)
 
 
 def outlier_log_z(design, start, menu, nodes, fractions=FRACTIONS, ranges=None):

@@ -117,7 +117,7 @@ def found_markdown(
         else f"{margin['margin_sd']:.1f} null standard deviations above the mean of "
         f"{margin['n_null']} null tables"
     )
-    bullets.append(f"**The one answer.** {answer_sentence(diag.space)}")
+    bullets.append(f"**The one answer.** {answer_sentence(diag.answer_space)}")
     bullets.append(
         f"**Verdict: {chk.verdict}.** {primary_answer(diag)} The misfit statistic lies {beyond}. "
         f"The detection: log summed Bayes factor {cal.statistic:.1f}, p = {cal.p_value:.3f} "

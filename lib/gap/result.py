@@ -16,13 +16,15 @@ import numpy as np
 import pandas as pd
 
 from lib.gap import text
-from lib.gap.answer import model_space
+from lib.gap.answer import model_space, sampler_check
 from lib.gap.checks.anomalies import as_json
+from lib.gap.checks.crash_tests import external_check_records
 from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, prior_limited
 from lib.gap.checks.verdict import MISFIT_VERDICTS
 from lib.gap.inference.crossval import share_removed
 from lib.gap.inference.null_tables import ALPHA
 from lib.gap.inference.posterior import CREDIBLE_LEVEL
+from lib.gap.inference.samplers import NESTED_LIVE
 from lib.gap.model import effects
 from lib.ranges import BASE
 
@@ -258,15 +260,25 @@ class Diagnosis:
 
     @functools.cached_property
     def space(self):
-        """The one model space: effect x scope x error model (:func:`lib.gap.answer.model_space`;
-        computed once, on first use)."""
+        """The one model space (:func:`lib.gap.answer.model_space`; computed once, on first use)."""
         return model_space(self.design, self.detection.base.params, prior_none=self.posterior.prior["none"])
+
+    @property
+    def answer_space(self):
+        """The space the answer is read from: the sampler-checked one once it ran, else :attr:`space`."""
+        return self.__dict__.get("checked_space", self.space)
+
+    def sampler_checked(self, nlive=NESTED_LIVE, seed=0, n_jobs=-1):
+        """The space with every evidence checked by nested sampling (:func:`lib.gap.answer.sampler_check`;
+        computed once, with the first call's options)."""
+        if "checked_space" not in self.__dict__:
+            self.__dict__["checked_space"] = sampler_check(self.space, self.design, nlive, seed, n_jobs)
+        return self.__dict__["checked_space"]
 
     @functools.cached_property
     def sensitivity(self):
-        """The one answer under each change of an assumption, each accident left out among them
-        (:func:`lib.gap.checks.sensitivity.answer_sensitivity`; computed once, on first use, on all
-        cores)."""
+        """The one answer under each change of an assumption (:func:`lib.gap.checks.sensitivity.
+        answer_sensitivity`; computed once, on first use, on all cores)."""
         return answer_sensitivity(self.design, self.detection.base.params, self.space, n_jobs=-1)
 
     def decisive_cases(self):
@@ -295,6 +307,7 @@ class Diagnosis:
         cvb = gap.cv["none"].predictions
         named = gap.cv.get(nm.effect, gap.cv["none"]).predictions
         margin = text.misfit_margin(self)
+        space = self.answer_space
         return {
             "effect": nm.effect,
             "phase": nm.phase,
@@ -324,8 +337,9 @@ class Diagnosis:
             "vehicle_posterior": self.posterior.vehicle_posterior(),
             "upper_limits": self.upper_limits(),
             "prior_limited": self.prior_limited(),
-            "answer": self.space.answer(),
-            "hypotheses": self.space.hypotheses.to_dict(orient="records"),
+            "answer": space.answer(),
+            "hypotheses": space.hypotheses.to_dict(orient="records"),
+            "sampler_checked": space.sampled is not None,
             "sensitivity": self.sensitivity.to_dict(orient="records"),
             "decisive_cases": self.decisive_cases(),
             "power": None
@@ -367,10 +381,6 @@ class Diagnosis:
         crash_tests : pandas.DataFrame, optional
             The crash-test check (:func:`lib.gap.checks.crash_tests.consistency`, one row per
             published band with its ``source``, velocity-change and restitution band).
-
-        Returns
-        -------
-        dict
         """
         result = self.to_json()
         record = {"summary": self.summary(), "notebook": notebook, **{k: result[k] for k in VERDICT_KEYS}}
@@ -379,18 +389,7 @@ class Diagnosis:
                 k: result["robust"][k] for k in ("effect", "verdict", "p_value", "misfit", "credible_set")
             }
         if crash_tests is not None:
-            record["external_check"] = [
-                {
-                    "source": row["source"],
-                    "delta_v_kmh": [row["struck_delta_v_lo_kmh"], row["struck_delta_v_hi_kmh"]],
-                    "e": [row["e_lo"], row["e_hi"]],
-                    "law_e": [row["law_e_lo"], row["law_e_hi"]],
-                    "law_within": row["law_within"],
-                    "accidents": row["accidents"],
-                    "accidents_agreeing": row["accidents_agreeing"],
-                }
-                for _, row in crash_tests.iterrows()
-            ]
+            record["external_check"] = external_check_records(crash_tests)
         return record
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lib.gap.answer import SAMPLER_TOLERANCE
 from lib.gap.checks.location import present_parameters, range_end
 from lib.gap.checks.verdict import MISFIT_VERDICTS, VERDICT_WORDS
 from lib.gap.inference.null_tables import ALPHA
@@ -303,10 +304,18 @@ def answer_sentence(space):
         f"({_probability(a['probability'])})"
         for e, a in answer["by_error_model"].items()
     )
+    checked = ""
+    if space.sampled:
+        h = space.hypotheses
+        kept = int((h["evidence_from"] == "laplace").sum())
+        checked = (
+            f" Every evidence was checked by nested sampling: Laplace's log Bayes factor kept in {kept} of "
+            f"{len(h)} hypotheses (within {SAMPLER_TOLERANCE:g} nats), the sampler's used in the rest."
+        )
     return (
         f"The one answer, over every effect, its scope and {len(answer['by_error_model'])} error models: "
         f"{scoped(answer['effect'], answer['scope'])}, probability {_probability(answer['probability'])} "
-        f"(the error models: {errors}); {alone}."
+        f"(the error models: {errors}); {alone}.{checked}"
     )
 
 
@@ -326,7 +335,7 @@ def found_sentences(diag, without=None):
         At most five sentences, effect identifiers as they are (the page writes them in words).
     """
     sentences = [
-        answer_sentence(diag.space),
+        answer_sentence(diag.answer_space),
         primary_answer(diag),
         robust_sentence(diag),
         without_sentence(without),

@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 from scipy.stats import beta
 
+from lib.gap import answer as answer_module
 from lib.gap.answer import ModelSpace, error_model_log_z, model_space, outlier_log_z, outlier_share_nodes
 from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, magnitude_ranges
 from lib.gap.inference.fitting import fit
@@ -159,3 +160,57 @@ def test_the_sensitivity_recomputes_the_answer_under_each_change(clean_and_dirty
     # The reweighted rows equal the space reweighted by hand.
     row = table[table["change"] == "prior of none 0.9"].iloc[0]
     assert row["probability"] == pytest.approx(space.reweighted(prior_none=0.9).headline()[2])
+
+
+def test_the_sampler_check_keeps_laplace_within_the_tolerance_and_uses_the_sampler_beyond(monkeypatch):
+    space = hand_made()
+    # A sampler whose absolute log Z is 1 nat above Laplace's everywhere (the offset cancels in the
+    # Bayes factors) and 0.5 nat further for one hypothesis.
+    odd = ("outlier", "struck_rolling", "share")
+
+    def fake(task):
+        _, error_model, effect, scope, *_ = task
+        value = (
+            space.log_z[error_model][(effect, scope)]
+            + 1.0
+            + (0.5 if (error_model, effect, scope) == odd else 0.0)
+        )
+        return value, 0.1
+
+    monkeypatch.setattr(answer_module, "_sample_one", fake)
+    checked = answer_module.sampler_check(space, design=None)
+    h = checked.hypotheses.set_index(["error_model", "effect", "scope"])
+    assert h.loc[odd, "evidence_from"] == "sampler"
+    assert h.loc[odd, "log_evidence"] == pytest.approx(space.log_z["outlier"][odd[1:]] + 0.5)
+    others = h.drop(index=[odd])
+    assert (others["evidence_from"] == "laplace").all()
+    assert (others["log_evidence"] == others["log_evidence_laplace"]).all()
+    assert (h["sampler_error"] == 0.1).all() and h["probability"].sum() == pytest.approx(1.0)
+    only_outlier = answer_module.replace(space, log_z={"outlier": space.log_z["outlier"]})
+    with pytest.raises(ValueError, match="reference hypothesis"):
+        answer_module.sampler_check(only_outlier, design=None)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["real", "synthetic"])
+def test_the_nested_sampler_agrees_with_laplace_on_the_bayes_factors(
+    which, accidents, vehicles, clean_and_dirty
+):
+    if which == "real":
+        d = design_from_table(accidents, vehicles)
+        base = fit(d)
+    else:
+        d, base = clean_and_dirty["dirty"]
+    checked = answer_module.sampler_check(model_space(d, base.params, menu=MENU), d, n_jobs=-1)
+    h = checked.hypotheses
+    ref = h[(h["error_model"] == "gauss") & (h["effect"] == "none")].iloc[0]
+    delta = (h["log_evidence_laplace"] - ref["log_evidence_laplace"]) - (
+        h["log_evidence_sampler"] - ref["log_evidence_sampler"]
+    )
+    # Measured on Table 1 over the whole menu: at most 0.84 nats (restitution_speed with the outlier
+    # component), each sampler run +- 0.11-0.15.
+    assert delta.abs().max() < 1.5
+    assert (h["sampler_error"] < 0.3).all()
+    kept = h["evidence_from"] == "laplace"
+    assert (delta[kept].abs() <= 0.3).all() and (delta[~kept].abs() > 0.3).all()
+    assert h["probability"].sum() == pytest.approx(1.0)

@@ -13,9 +13,8 @@ from lib.gap.checks.anomalies import Anomaly
 from lib.gap.inference.fitting import Fit
 from lib.gap.inference.null_tables import NullBank, Track
 from lib.gap.model.likelihood import Params
-from lib.gap.result import Calibration
+from lib.gap.result import Calibration, Diagnosis
 from lib.ranges import PLAUSIBLE, START
-from lib.gap.result import Diagnosis
 from tests.gap.test_answer import hand_made
 from tests.gap.test_result import diagnosis
 

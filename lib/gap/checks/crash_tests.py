@@ -26,7 +26,7 @@ from lib.gap.checks.anomalies import own_restitution
 from lib.gap.model.design import Design
 from lib.units import G, kmh_to_mps, mps_to_kmh
 
-__all__ = ["FRICTION_LEVEL", "implied_restitution", "law_curve", "consistency"]
+__all__ = ["FRICTION_LEVEL", "consistency", "external_check_records", "implied_restitution", "law_curve"]
 
 FRICTION_LEVEL = 0.90
 """Central share of the fitted friction spread behind each velocity change's interval. [-]"""
@@ -148,3 +148,29 @@ def consistency(tests, implied, params=None, mass_ratio=0.5):
         )
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def external_check_records(table):
+    """The crash-test check as the report's index keeps it: one record per published band.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`consistency`'s table.
+
+    Returns
+    -------
+    list of dict
+    """
+    return [
+        {
+            "source": row["source"],
+            "delta_v_kmh": [row["struck_delta_v_lo_kmh"], row["struck_delta_v_hi_kmh"]],
+            "e": [row["e_lo"], row["e_hi"]],
+            "law_e": [row["law_e_lo"], row["law_e_hi"]],
+            "law_within": row["law_within"],
+            "accidents": row["accidents"],
+            "accidents_agreeing": row["accidents_agreeing"],
+        }
+        for _, row in table.iterrows()
+    ]
