@@ -47,6 +47,7 @@ from lib.parallel import run_parallel
 
 __all__ = [
     "ERROR_MODELS",
+    "ERROR_MODEL_WORDS",
     "N_SHARE_NODES",
     "OUTLIER_SHARE_PRIOR",
     "PRIOR_ERROR",
@@ -63,6 +64,8 @@ __all__ = [
 
 ERROR_MODELS = ("gauss", "outlier")
 """The error models of the recorded distances."""
+ERROR_MODEL_WORDS = {"gauss": "Gaussian errors", "outlier": "an outlier component"}
+"""Each error model in words."""
 SCOPES = ("all", "share")
 """Where an effect acts: in every accident, or in a learned share of them."""
 PRIOR_ERROR = {"gauss": 0.5, "outlier": 0.5}

@@ -198,6 +198,11 @@ class Checks:
 
 
 VERDICT_KEYS = (
+    "answer",
+    "decisive_cases",
+    "statistic",
+    "p_value",
+    "n_bootstrap",
     "effect",
     "phase",
     "vehicle",
@@ -302,7 +307,7 @@ class Diagnosis:
         return text.summary(self)
 
     def to_json(self):
-        """The JSON interface of ``python -m lib diagnose``."""
+        """The JSON of ``python -m lib diagnose`` (keys: the README; ``margin_sd`` None: flat nulls)."""
         cal, nm, gap, chk = self.calibration, self.naming, self.gap, self.checks
         cvb = gap.cv["none"].predictions
         named = gap.cv.get(nm.effect, gap.cv["none"]).predictions
@@ -351,8 +356,6 @@ class Diagnosis:
             "misfit": {
                 "p_value": chk.misfit_p,
                 "rejected": bool(chk.misfit_p <= ALPHA),
-                # The margin the p-value's floor hides: the data's statistic in null standard deviations
-                # above the null tables' mean, and the largest null value (None: the nulls do not vary).
                 "margin_sd": margin["margin_sd"] if np.isfinite(margin["margin_sd"]) else None,
                 "null_max": margin["null_max"],
             },

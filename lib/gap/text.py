@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lib.gap.answer import SAMPLER_TOLERANCE
+from lib.gap.answer import ERROR_MODEL_WORDS, SAMPLER_TOLERANCE
 from lib.gap.checks.location import present_parameters, range_end
 from lib.gap.checks.verdict import MISFIT_VERDICTS, VERDICT_WORDS
 from lib.gap.inference.null_tables import ALPHA
@@ -17,7 +17,6 @@ from lib.gap.model import effects
 from lib.ranges import PLAUSIBLE, SHARED
 
 __all__ = [
-    "ERROR_MODEL_WORDS",
     "PARAMETER_WORDS",
     "answer_sentence",
     "cases_words",
@@ -269,9 +268,6 @@ def without_sentence(without):
         named = f"{other.effect} is named" if other.effect != "none" else "nothing is named"
         parts.append(f"without {cases_words(drop)}, {named} (detection p = {other.calibration.p_value:.3f})")
     return "Sensitivity check, " + "; ".join(parts) + "."
-
-
-ERROR_MODEL_WORDS = {"gauss": "Gaussian errors", "outlier": "an outlier component"}
 
 
 def _probability(p):

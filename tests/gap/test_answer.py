@@ -153,7 +153,7 @@ def test_the_sensitivity_recomputes_the_answer_under_each_change(clean_and_dirty
     assert tuple(table.iloc[0][["effect", "scope"]]) == space.headline()[:2]
     assert table["probability"].iloc[0] == pytest.approx(space.headline()[2])
     changes = table["change"].tolist()
-    assert "prior of none 0.9" in changes and "gauss errors only" in changes
+    assert "prior of none 0.9" in changes and "Gaussian errors only" in changes
     assert any(c.startswith("sigma_d over 0.01-3 m") for c in changes)
     assert sum(c.startswith("restitution falls with speed: range") for c in changes) == 2
     assert table["probability"].between(0.0, 1.0).all()

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from lib.gap import closing, text
+from lib.gap.answer import ERROR_MODEL_WORDS
 from lib.gap.checks.anomalies import Anomaly
 from lib.gap.inference.fitting import Fit
 from lib.gap.inference.null_tables import NullBank, Track
@@ -34,7 +35,7 @@ def test_the_one_answer_comes_first_with_its_error_models_and_each_alone():
         f"the accidents), probability {answer['probability']:.3f}"
     )
     for e, a in answer["by_error_model"].items():
-        assert f"with {text.ERROR_MODEL_WORDS[e]} alone, {text.scoped(a['effect'], a['scope'])}" in first
+        assert f"with {ERROR_MODEL_WORDS[e]} alone, {text.scoped(a['effect'], a['scope'])}" in first
     assert closing.found_markdown(d).startswith(f"* **The one answer.** {first}")
     tiny = text.answer_sentence(hand_made(gauss_shift=-20.0))
     assert "Gaussian errors < 0.001" in tiny

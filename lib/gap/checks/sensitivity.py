@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from lib.gap.answer import model_space, outlier_log_z, outlier_share_nodes
+from lib.gap.answer import ERROR_MODEL_WORDS, model_space, outlier_log_z, outlier_share_nodes
 from lib.gap.checks.location import EDGE_SHARE, range_end
 from lib.gap.inference.fitting import null_magnitude
 from lib.gap.model import effects
@@ -108,7 +108,7 @@ def answer_sensitivity(design, start, space, leave_out=True, n_jobs=1):
     for q in PRIORS_NONE:
         row(f"prior of none {q:g}", space.reweighted(prior_none=q))
     for error_model in space.log_z:
-        row(f"{error_model} errors only", space.reweighted(prior_error={error_model: 1.0}))
+        row(f"{ERROR_MODEL_WORDS[error_model]} only", space.reweighted(prior_error={error_model: 1.0}))
     if "outlier" in space.log_z:
         for prior in SHARE_PRIORS:
             nodes = outlier_share_nodes(prior, len(space.share_nodes))
