@@ -279,18 +279,27 @@ def scoped(effect, scope):
     return f"{effect} (in a share of the accidents)" if scope == "share" else effect
 
 
-def answer_sentence(space):
+def answer_sentence(space, compact=False):
     """The one answer over effect x scope x error model, in one sentence.
 
     Parameters
     ----------
     space : lib.gap.answer.ModelSpace
+    compact : bool
+        Only the answer and the most probable error model (the report's first screen).
 
     Returns
     -------
     str
     """
     answer = space.answer()
+    if compact:
+        error, p_error = max(answer["error_model_probabilities"].items(), key=lambda kv: kv[1])
+        return (
+            f"The one answer: {scoped(answer['effect'], answer['scope'])}, probability "
+            f"{_probability(answer['probability'])}, with {ERROR_MODEL_WORDS[error]} "
+            f"({_probability(p_error)}) over {len(answer['by_error_model'])} error models."
+        )
     errors = ", ".join(
         f"{ERROR_MODEL_WORDS[e]} {_probability(p)}"
         for e, p in sorted(answer["error_model_probabilities"].items(), key=lambda kv: -kv[1])
@@ -331,7 +340,7 @@ def found_sentences(diag, without=None):
         At most five sentences, effect identifiers as they are (the page writes them in words).
     """
     sentences = [
-        answer_sentence(diag.answer_space),
+        answer_sentence(diag.answer_space, compact=True),
         primary_answer(diag),
         robust_sentence(diag),
         without_sentence(without),

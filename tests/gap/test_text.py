@@ -30,13 +30,20 @@ def test_the_one_answer_comes_first_with_its_error_models_and_each_alone():
     d = made()
     first = text.found_sentences(d)[0]
     answer = hand_made().answer()
-    assert first.startswith(
+    full = text.answer_sentence(hand_made())
+    assert full.startswith(
         "The one answer, over every effect, its scope and 2 error models: struck_rolling (in a share of "
         f"the accidents), probability {answer['probability']:.3f}"
     )
     for e, a in answer["by_error_model"].items():
-        assert f"with {ERROR_MODEL_WORDS[e]} alone, {text.scoped(a['effect'], a['scope'])}" in first
-    assert closing.found_markdown(d).startswith(f"* **The one answer.** {first}")
+        assert f"with {ERROR_MODEL_WORDS[e]} alone, {text.scoped(a['effect'], a['scope'])}" in full
+    assert first == (
+        "The one answer: struck_rolling (in a share of the accidents), probability "
+        f"{answer['probability']:.3f}, with Gaussian errors "
+        f"({answer['error_model_probabilities']['gauss']:.3f}) over 2 error models."
+    )
+    full = text.answer_sentence(hand_made())
+    assert closing.found_markdown(d).startswith(f"* **The one answer.** {full}")
     tiny = text.answer_sentence(hand_made(gauss_shift=-20.0))
     assert "Gaussian errors < 0.001" in tiny
 
