@@ -19,9 +19,9 @@ partial effect's share split evenly between its two scopes, and the error models
 error models.
 
 :func:`sampler_check` computes every hypothesis' evidence again by nested sampling
-(:func:`lib.gap.inference.samplers.nested_log_z`); where the two log Bayes factors against the
-baseline with Gaussian errors differ by more than :data:`SAMPLER_TOLERANCE`, the sampler's is used
-and the table says so.
+(:func:`lib.gap.inference.samplers.nested_log_z`); where any of the log Bayes factors against the
+baseline with Gaussian errors differs by more than :data:`SAMPLER_TOLERANCE` between the two methods,
+the sampler's evidences are used for every hypothesis, and the table says so.
 
 Not yet in the space: a Student-t error model.
 """
@@ -72,12 +72,12 @@ PRIOR_ERROR = {"gauss": 0.5, "outlier": 0.5}
 """Prior probability of each error model (assumption: no reason to favour either)."""
 OUTLIER_SHARE_PRIOR = (1.0, 19.0)
 """Beta(a, b) prior of the share of outlying accidents: mean 5 % (the fixed share it replaces), 90 %
-of its mass below 11 % (assumption: a gross recording error in about one accident of twenty)."""
+of its mass below 11.4 % (assumption: a gross recording error in about one accident of twenty)."""
 N_SHARE_NODES = 5
 """Equal-mass nodes of the quadrature over the outlier share's prior."""
 KEYS = ("effect", "scope", "probability")
 SAMPLER_TOLERANCE = 0.3
-"""Laplace's log Bayes factor is kept where it is within this of the nested sampler's. [nats]"""
+"""Laplace's evidences are kept where every log Bayes factor is within this of the sampler's. [nats]"""
 REFERENCE = ("gauss", "none", "all")
 """The hypothesis the log Bayes factors of the sampler check are taken against."""
 
@@ -160,6 +160,7 @@ class ModelSpace:
     share_prior: tuple
     share_nodes: tuple
     sampled: dict | None = None  # {(error model, effect, scope): (Laplace log Z, sampler log Z, its error)}
+    evidence_from: str | None = None  # once checked: "laplace" or "sampler", for every hypothesis
 
     @property
     def hypotheses(self):
@@ -175,10 +176,7 @@ class ModelSpace:
         ]
         table["log_evidence_sampler"] = [checked[k][1] if k in checked else None for k in keys]
         table["sampler_error"] = [checked[k][2] if k in checked else None for k in keys]
-        table["evidence_from"] = [
-            None if k not in checked else ("laplace" if checked[k][0] == v else "sampler")
-            for k, v in zip(keys, table["log_evidence"], strict=True)
-        ]
+        table["evidence_from"] = [self.evidence_from if k in checked else None for k in keys]
         return table
 
     def reweighted(self, prior_none=None, prior_error=None):
@@ -225,6 +223,8 @@ class ModelSpace:
         return replace(
             self,
             log_z=log_z,
+            sampled=None,
+            evidence_from=None,
             share_prior=self.share_prior if share_prior is None else tuple(share_prior),
             share_nodes=self.share_nodes if share_nodes is None else tuple(share_nodes),
         )
@@ -245,10 +245,11 @@ def _sample_one(task):
 def sampler_check(space, design, nlive=NESTED_LIVE, seed=0, n_jobs=1, tolerance=SAMPLER_TOLERANCE):
     """The space with every hypothesis' evidence checked by nested sampling (see the module text).
 
-    Each log Bayes factor against :data:`REFERENCE` is compared; where Laplace's and the sampler's
-    differ by more than ``tolerance``, the hypothesis' log evidence becomes the reference's Laplace
-    value plus the sampler's log Bayes factor (the two methods' offsets in absolute log evidence
-    differ by about a nat and cancel in the factor).
+    Each log Bayes factor against :data:`REFERENCE` is compared. Where all of Laplace's are within
+    ``tolerance`` of the sampler's, Laplace's evidences are kept; where any is not, the sampler's are
+    used for every hypothesis (as the reference's Laplace value plus the sampler's log Bayes factor:
+    one method throughout, since the two methods' offsets in absolute log evidence differ by
+    hypothesis).
 
     Parameters
     ----------
@@ -274,15 +275,20 @@ def sampler_check(space, design, nlive=NESTED_LIVE, seed=0, n_jobs=1, tolerance=
     results = dict(zip(keys, run_parallel(_sample_one, tasks, n_jobs=n_jobs), strict=True))
     ref_laplace = space.log_z[REFERENCE[0]][REFERENCE[1:]]
     ref_sampler = results[REFERENCE][0]
+    # Each hypothesis' sampler evidence on Laplace's scale: the reference's Laplace value plus the
+    # sampler's log Bayes factor (a common shift, which leaves the posterior as it is).
+    from_sampler = {k: ref_laplace + (z - ref_sampler) for k, (z, _) in results.items()}
+    agree = all(
+        abs(from_sampler[(e, eff, sc)] - space.log_z[e][(eff, sc)]) <= tolerance for e, eff, sc in keys
+    )
+    # One method for every hypothesis: mixing them would mix their offsets (Laplace's shortfall in
+    # absolute log evidence varies by hypothesis).
     log_z = {e: dict(by_key) for e, by_key in space.log_z.items()}
-    sampled = {}
-    for (e, eff, sc), (z, err) in results.items():
-        laplace = space.log_z[e][(eff, sc)]
-        from_sampler = ref_laplace + (z - ref_sampler)
-        if abs(from_sampler - laplace) > tolerance:
-            log_z[e][(eff, sc)] = from_sampler
-        sampled[(e, eff, sc)] = (laplace, z, err)
-    return replace(space, log_z=log_z, sampled=sampled)
+    if not agree:
+        for e, eff, sc in keys:
+            log_z[e][(eff, sc)] = from_sampler[(e, eff, sc)]
+    sampled = {(e, eff, sc): (space.log_z[e][(eff, sc)], *results[(e, eff, sc)]) for e, eff, sc in keys}
+    return replace(space, log_z=log_z, sampled=sampled, evidence_from="laplace" if agree else "sampler")
 
 
 def outlier_log_z(design, start, menu, nodes, fractions=FRACTIONS, ranges=None):

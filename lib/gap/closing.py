@@ -39,7 +39,7 @@ def sensitivity_words(table, decisive):
     Parameters
     ----------
     table : pandas.DataFrame
-        :func:`lib.gap.checks.sensitivity.answer_sensitivity` (its first row: as fitted).
+        :func:`lib.gap.checks.sensitivity.answer_sensitivity` (first row: the answer by Laplace).
     decisive : list of int
         The accidents whose removal changes the answer.
 
@@ -51,7 +51,8 @@ def sensitivity_words(table, decisive):
     rest = table.iloc[1:]
     same = (rest["effect"] == first["effect"]) & (rest["scope"] == first["scope"])
     moved, kept = rest[~same], rest[same]
-    text = f"The answer, {scoped(first['effect'], first['scope'])} ({first['probability']:.3f}), "
+    answer = f"{scoped(first['effect'], first['scope'])} ({first['probability']:.3f})"
+    text = f"The answer by Laplace's evidences, {answer}, "
     if len(moved):
         text += "changes under " + "; ".join(
             f"{r.change} (to {scoped(r.effect, r.scope)}, {r.probability:.3f})" for r in moved.itertuples()

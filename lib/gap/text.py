@@ -311,11 +311,13 @@ def answer_sentence(space, compact=False):
     )
     checked = ""
     if space.sampled:
-        h = space.hypotheses
-        kept = int((h["evidence_from"] == "laplace").sum())
+        n = len(space.sampled)
         checked = (
-            f" Every evidence was checked by nested sampling: Laplace's log Bayes factor kept in {kept} of "
-            f"{len(h)} hypotheses (within {SAMPLER_TOLERANCE:g} nats), the sampler's used in the rest."
+            f" Every evidence was checked by nested sampling: all {n} log Bayes factors within "
+            f"{SAMPLER_TOLERANCE:g} nats of Laplace's, which are kept."
+            if space.evidence_from == "laplace"
+            else f" Every evidence was checked by nested sampling: some of the {n} log Bayes factors differ "
+            f"from Laplace's by more than {SAMPLER_TOLERANCE:g} nats, so the sampler's are used for all."
         )
     return (
         f"The one answer, over every effect, its scope and {len(answer['by_error_model'])} error models: "

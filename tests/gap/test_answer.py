@@ -101,7 +101,7 @@ def test_magnitude_ranges_move_the_end_away_from_the_null_within_the_fit_bounds(
 def test_decisive_cases_are_the_left_out_accidents_that_change_effect_or_scope():
     table = pd.DataFrame(
         [
-            ("none (as computed)", "a", "share", 0.9),
+            ("none (Laplace's evidences)", "a", "share", 0.9),
             ("prior of none 0.9", "none", "all", 0.6),  # not an accident: not decisive
             ("without case 3", "a", "share", 0.4),
             ("without case 5", "a", "all", 0.5),  # same effect, other scope: decisive
@@ -149,7 +149,7 @@ def test_the_sensitivity_recomputes_the_answer_under_each_change(clean_and_dirty
     d, base = clean_and_dirty["dirty"]
     space = model_space(d, base.params, menu=MENU)
     table = answer_sensitivity(d, base.params, space, leave_out=False)
-    assert table["change"].iloc[0] == "none (as computed)"
+    assert table["change"].iloc[0] == "none (Laplace's evidences)"
     assert tuple(table.iloc[0][["effect", "scope"]]) == space.headline()[:2]
     assert table["probability"].iloc[0] == pytest.approx(space.headline()[2])
     changes = table["change"].tolist()
@@ -180,12 +180,20 @@ def test_the_sampler_check_keeps_laplace_within_the_tolerance_and_uses_the_sampl
     monkeypatch.setattr(answer_module, "_sample_one", fake)
     checked = answer_module.sampler_check(space, design=None)
     h = checked.hypotheses.set_index(["error_model", "effect", "scope"])
-    assert h.loc[odd, "evidence_from"] == "sampler"
+    # One hypothesis 0.5 nat off: the sampler's evidences for all, on Laplace's scale.
+    assert (h["evidence_from"] == "sampler").all()
     assert h.loc[odd, "log_evidence"] == pytest.approx(space.log_z["outlier"][odd[1:]] + 0.5)
     others = h.drop(index=[odd])
-    assert (others["evidence_from"] == "laplace").all()
-    assert (others["log_evidence"] == others["log_evidence_laplace"]).all()
+    assert np.allclose(others["log_evidence"], others["log_evidence_laplace"])  # the common 1 nat cancels
     assert (h["sampler_error"] == 0.1).all() and h["probability"].sum() == pytest.approx(1.0)
+    assert checked.answer() != space.answer()
+    # All within the tolerance: Laplace's kept.
+    odd = None
+    kept = answer_module.sampler_check(space, design=None).hypotheses
+    assert (kept["evidence_from"] == "laplace").all()
+    assert (kept["log_evidence"] == kept["log_evidence_laplace"]).all()
+    # A checked space recomputed (a sensitivity) forgets the check.
+    assert checked.replaced(space.log_z).sampled is None
     only_outlier = answer_module.replace(space, log_z={"outlier": space.log_z["outlier"]})
     with pytest.raises(ValueError, match="reference hypothesis"):
         answer_module.sampler_check(only_outlier, design=None)
@@ -211,6 +219,8 @@ def test_the_nested_sampler_agrees_with_laplace_on_the_bayes_factors(
     # component), each sampler run +- 0.11-0.15.
     assert delta.abs().max() < 1.5
     assert (h["sampler_error"] < 0.3).all()
-    kept = h["evidence_from"] == "laplace"
-    assert (delta[kept].abs() <= 0.3).all() and (delta[~kept].abs() > 0.3).all()
+    if (h["evidence_from"] == "laplace").all():
+        assert (delta.abs() <= 0.3).all()
+    else:
+        assert (h["evidence_from"] == "sampler").all() and (delta.abs() > 0.3).any()
     assert h["probability"].sum() == pytest.approx(1.0)

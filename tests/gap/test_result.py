@@ -85,7 +85,7 @@ def test_cli_diagnose_json(tmp_path, accidents, vehicles):
     assert answer["effect"] in out["posterior"] and answer["scope"] in ("all", "share")
     assert sum(answer["error_model_probabilities"].values()) == pytest.approx(1.0)
     rows = out["sensitivity"]
-    assert rows[0]["change"] == "none (as computed)" and rows[0]["probability"] == pytest.approx(
+    assert rows[0]["change"] == "none (Laplace's evidences)" and rows[0]["probability"] == pytest.approx(
         answer["probability"]
     )
     assert all(0.0 < r["probability"] <= 1.0 and r["effect"] in out["posterior"] for r in rows)
@@ -248,7 +248,14 @@ def test_the_summary_says_the_verdict_the_answer_and_what_it_rests_on():
 def test_the_json_is_plain_and_the_record_keeps_the_index_keys():
     d = diagnosis(anomalies=[Anomaly(5, 0.001, True, (1.1, 1.3), False, ("e 1.2 needed",))])
     d.__dict__["sensitivity"] = pd.DataFrame(  # the hand-made stages have no design to refit on
-        [{"change": "none (as computed)", "effect": "struck_rolling", "scope": "all", "probability": 0.7}]
+        [
+            {
+                "change": "none (Laplace's evidences)",
+                "effect": "struck_rolling",
+                "scope": "all",
+                "probability": 0.7,
+            }
+        ]
     )
     d.__dict__["space"] = hand_made()
     out = d.to_json()

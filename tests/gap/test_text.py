@@ -178,7 +178,9 @@ def test_the_sensitivity_sentence_names_every_change_that_moves_the_answer_and_t
         columns=["change", "effect", "scope", "probability"],
     )
     words = closing.sensitivity_words(table, [5])
-    assert words.startswith("The answer, a (0.990), changes under prior of none 0.9 (to none, 0.600); ")
+    assert words.startswith(
+        "The answer by Laplace's evidences, a (0.990), changes under prior of none 0.9 (to none, 0.600); "
+    )
     assert (
         "without case 5 (to a (in a share of the accidents), 0.500); it stays under the other 2, its "
         "probability falling at most to 0.400" in words

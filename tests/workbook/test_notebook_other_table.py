@@ -78,6 +78,11 @@ def test_notebook_07_on_a_synthetic_table_says_what_that_table_shows(tmp_path):
     # This table's accidents, not Table 1's: every case the text names is one of its 12.
     cases = set(pd.read_csv(table)["case"])
     assert len(cases) == 12
-    for case in record["decisive_cases"]:
-        assert case in cases and f"{case}" in found
+    assert set(record["decisive_cases"]) <= cases
+    decisive = record["decisive_cases"]
+    assert (
+        f"the accidents whose removal changes it: {', '.join(map(str, decisive))}." in found
+        if decisive
+        else "no single accident's removal changes it." in found
+    )
     assert "18 accidents" not in found and "of 18" not in found

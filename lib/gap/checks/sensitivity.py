@@ -44,8 +44,9 @@ COLUMNS = ["change", "effect", "scope", "probability"]
 def magnitude_ranges(effect):
     """The halved and doubled prior ranges of ``effect``'s magnitude: ``[(label, (low, high)), ...]``.
 
-    The end away from the null moves; doubling stops at the effect's fit bound, and a range
-    already there is not doubled.
+    The end away from the null moves (its distance from the null halved or doubled); doubling stops
+    at the effect's fit bound (so "doubled" may be less than twice), a range already there is not
+    doubled, and a change that would leave no range is skipped.
     """
     spec = MAGNITUDES[effect]
     low, high = spec.realistic
@@ -54,12 +55,10 @@ def magnitude_ranges(effect):
     far_high = abs(high - null) >= abs(low - null)  # which end is away from the null
     for label, factor in (("halved", 0.5), ("doubled", 2.0)):
         if far_high:
-            end = min(null + factor * (high - null), spec.upper)
-            candidate = (low, end)
+            candidate = (low, min(null + factor * (high - null), spec.upper))
         else:
-            end = max(null + factor * (low - null), spec.lower)
-            candidate = (end, high)
-        if candidate != (low, high):
+            candidate = (max(null + factor * (low - null), spec.lower), high)
+        if candidate != (low, high) and candidate[0] < candidate[1]:  # moved, and still a range
             out.append((label, candidate))
     return out
 
@@ -104,7 +103,7 @@ def answer_sensitivity(design, start, space, leave_out=True, n_jobs=1):
         effect, scope, p = other.headline()
         rows.append({"change": change, "effect": effect, "scope": scope, "probability": p})
 
-    row("none (as computed)", space)
+    row("none (Laplace's evidences)", space)
     for q in PRIORS_NONE:
         row(f"prior of none {q:g}", space.reweighted(prior_none=q))
     for error_model in space.log_z:
@@ -163,7 +162,7 @@ def decisive_cases(table):
     Parameters
     ----------
     table : pandas.DataFrame
-        :func:`answer_sensitivity`'s table (its first row: as computed).
+        :func:`answer_sensitivity`'s table (its first row: the answer by Laplace's evidences).
 
     Returns
     -------
