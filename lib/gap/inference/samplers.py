@@ -9,9 +9,9 @@ Laplace's Bayes factors and absolute log evidence beside it.
 effect in every accident or in a share of them, with or without the outlier component and its
 share) by nested sampling (dynesty, Speagle 2020), over the unit cube of all its uniform and Beta
 priors at once: the share's and the magnitude's integrals are sampled, not interpolated, so a
-multimodal mixture is integrated as it is. Uniform sampling within multiple ellipsoids (dynesty's
-choice below ten dimensions; slice sampling gave the same log Z within its error, at about three
-times the cost).
+multimodal mixture is integrated as it is. Random slice sampling within multiple ellipsoids: uniform
+sampling in the ellipsoids (three times cheaper) warned on these posteriors that its bounds needed a
+very large enlargement, so the slower, robust sampler is used.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def nested_log_z(design, effect, fraction=False, outliers=None, share_prior=None
         ndim,
         nlive=nlive,
         bound="multi",
-        sample="unif",
+        sample="rslice",
         rstate=np.random.default_rng(seed),
     )
     sampler.run_nested(dlogz=NESTED_DLOGZ, print_progress=False)
