@@ -63,18 +63,23 @@ def magnitude_ranges(effect):
     return out
 
 
-def _leave_out(args):
-    design, start, space, k = args
-    kept = [i for i in range(design.n) if i != k]
+def _again(space, design, start, menu=None, ranges=None):
+    """``space``'s model space (its priors and quadrature) computed again on ``design``."""
     return model_space(
-        design.take(kept),
+        design,
         start,
-        space.menu,
+        space.menu if menu is None else menu,
         space.prior_none,
         space.prior_error,
         space.share_prior,
         len(space.share_nodes),
-    ).headline()
+        ranges=ranges,
+    )
+
+
+def _leave_out(args):
+    design, start, space, k = args
+    return _again(space, design.take([i for i in range(design.n) if i != k]), start).headline()
 
 
 def answer_sensitivity(design, start, space, leave_out=True, n_jobs=1):
@@ -116,29 +121,11 @@ def answer_sensitivity(design, start, space, leave_out=True, n_jobs=1):
     physical = {"sigma_d": PHYSICAL["sigma_d"]}
     row(
         f"sigma_d over {physical['sigma_d'][0]:g}-{physical['sigma_d'][1]:g} m (physical)",
-        model_space(
-            design,
-            start,
-            space.menu,
-            space.prior_none,
-            space.prior_error,
-            space.share_prior,
-            len(space.share_nodes),
-            ranges=physical,
-        ),
+        _again(space, design, start, ranges=physical),
     )
     for eid in space.menu:
         for label, bounds in magnitude_ranges(eid):
-            moved = model_space(
-                design,
-                start,
-                (eid,),
-                space.prior_none,
-                space.prior_error,
-                space.share_prior,
-                len(space.share_nodes),
-                ranges={eid: bounds},
-            )
+            moved = _again(space, design, start, (eid,), {eid: bounds})
             log_z = {
                 e: {**by_key, **{k: v for k, v in moved.log_z[e].items() if k[0] == eid}}
                 for e, by_key in space.log_z.items()
