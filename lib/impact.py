@@ -238,7 +238,9 @@ def sliding_impulse(g_n, g_t, k, e_n, mu_c):
         # How much normal impulse until the slip halts, and until the phase (compression or
         # restitution) ends; restitution ends where g_n d + a_n d^2 / 2 = left (the root written
         # without cancellation).
-        to_halt = -g_t / a_t if mode != _STICKING and g_t * a_t < 0.0 else math.inf
+        # Opposite signs compared directly: their product underflows to 0 for a subnormal slip.
+        opposed = (g_t > 0.0 and a_t < 0.0) or (g_t < 0.0 and a_t > 0.0)
+        to_halt = -g_t / a_t if mode != _STICKING and opposed else math.inf
         if compressing:
             to_phase = -g_n / a_n
         elif left > 0.0:

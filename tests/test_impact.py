@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -216,6 +216,11 @@ vec = st.tuples(coord, coord)
     # A subnormal friction (below 2.2e-308) keeps only a few digits in mu * p_n, so the friction
     # cone can be checked only to round-off of 5e-324: not a friction anyone measures.
     st.floats(0, 5, allow_subnormal=False),
+)
+# Found by hypothesis in CI: a normal 5e-324 rad off the x axis leaves a subnormal slip, whose
+# product with the slip's rate underflowed to 0, so the slip was never halted and energy was made.
+@example(
+    500.0, 300.0, 500.0, 300.0, (0.0, 0.0), (0.0, 0.0), 5e-324, (1.0, 0.0), 0.0, (0.0, 0.0), 0.0, 0.0, 2.0
 )
 def test_sliding_treatment_never_creates_energy(m1, i1, m2, i2, r1, r2, angle, v1, w1, v2, w2, e_n, mu_c):
     # Any eccentric geometry, any friction (large friction: the slip halts and sticks).
