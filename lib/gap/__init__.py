@@ -59,7 +59,10 @@ Layout, in the order the method runs (each subpackage lists its modules):
   ``effects``       the candidate unmodelled effects and what each does to the full simulation
   ``design``        an accident table as the diagnosis sees it (arrays, SI units)
   ``layout``        the compiled model's named array indices and effect codes
-  ``_integrand``    compiled: the reduced model at one (speed, z) and each accident's integrand
+  ``_integrand``    compiled: the reduced model at one (speed, z), the distances' error model and
+                    each accident's integrand
+  ``_nodes``        compiled: the quadrature nodes over the integrand (Gauss-Hermite; a heavy-tail
+                    rule under Student-t errors)
   ``_kernels``      compiled: each accident's marginal likelihood, its gradient, the speed posterior
   ``likelihood``    the readable API of the kernels: parameters, forward model, likelihood, predictions
   ``synth``         synthetic tables with a withheld effect (the full simulation as truth)

@@ -8,9 +8,10 @@ Plain floats and packed arrays with named indices (as :mod:`lib.vehicle` does wi
 
 The effect acting is an integer code (``EFFECT_*``, :data:`lib.gap.model.layout.EFFECT_CODES`).
 Here: the in-line model at one (speed, z) (:func:`point`), the measurement model of a recorded
-distance (:func:`obs_logp`), the log integrand of an accident's marginal likelihood and the
-adaptive Gauss-Hermite nodes centred on its mode (:func:`accident_nodes`). The likelihood
-kernels that sum the nodes are :mod:`lib.gap.model._kernels`; the readable API around both is
+distance (:func:`obs_logp`: Gaussian or Student-t errors, a 0 m record censored) and the log
+integrand of an accident's marginal likelihood (:func:`log_integrand`). The quadrature nodes over
+it are :mod:`lib.gap.model._nodes`; the likelihood kernels that sum them are
+:mod:`lib.gap.model._kernels`; the readable API around all three is
 :mod:`lib.gap.model.likelihood`; the model is described in :mod:`lib.gap`.
 """
 
@@ -19,8 +20,7 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
-from scipy.special import roots_hermite, roots_legendre
+from scipy.special import roots_legendre
 
 from lib.data import DISTANCE_STEP_M
 from lib.gap.model.layout import (
@@ -32,6 +32,8 @@ from lib.gap.model.layout import (
     A_MU_LOG_SD,
     A_MU_MEASURED,
     A_SURFACE,
+    A_T_DOF,
+    A_T_LOG_BETA,
     A_USE1,
     A_USE2,
     EFFECT_LOCKUP_DELAY,
@@ -49,14 +51,6 @@ from lib.gap.model.layout import (
     P_MU_SNOWY,
     P_SIGMA,
     P_TAU,
-    W_D1,
-    W_D2,
-    W_DE0,
-    W_LI,
-    W_LOGW,
-    W_MU,
-    W_VI,
-    W_Z,
 )
 from lib.inline import lockup_friction_kernel, skid_distance_kernel, stop_friction_kernel
 from lib.units import G
@@ -65,17 +59,11 @@ __all__ = [
     "LOG_SQRT_2PI",
     "FRICTION_DROP_SPEED_MPS",
     "N_SPEED",
-    "N_SLIDE",
-    "N_GRID",
-    "T_MIN",
-    "T_MAX",
     "LEGENDRE_U",
     "LEGENDRE_W",
     "N_SPEED_MEASURED",
     "LEGENDRE_U_MEASURED",
     "LEGENDRE_W_MEASURED",
-    "HERMITE_X",
-    "HERMITE_WXE",
     "friction_drop_a2",
     "point",
     "speed_weights",
@@ -86,24 +74,19 @@ __all__ = [
     "median_of",
     "log_integrand",
     "obs_slope",
-    "accident_nodes",
+    "t_log_beta",
 ]
 
 FRICTION_DROP_SPEED_MPS = 10.0
 """``speed_friction``'s magnitude is the relative fall of friction at this sliding speed. [m/s]"""
 
 N_SPEED = 4  # Gauss-Legendre nodes over the speed step
-N_SLIDE = 16  # Gauss-Hermite nodes over t = log z
-N_GRID = 40  # grid points in the search for the integrand's mode
-T_MIN, T_MAX = math.log(1e-3), math.log(300.0)  # z from 1 mm to 300 m
 LEGENDRE_U, LEGENDRE_W = roots_legendre(N_SPEED)
 LEGENDRE_W = LEGENDRE_W / 2.0  # weights of a mean over the step
 # A measured friction makes p(distances | speed) sharp across the step: more speed nodes then.
 N_SPEED_MEASURED = 16
 LEGENDRE_U_MEASURED, LEGENDRE_W_MEASURED = roots_legendre(N_SPEED_MEASURED)
 LEGENDRE_W_MEASURED = LEGENDRE_W_MEASURED / 2.0
-HERMITE_X, _HERMITE_W = roots_hermite(N_SLIDE)
-HERMITE_WXE = _HERMITE_W * np.exp(HERMITE_X**2)  # for an integrand that is not divided by exp(-x^2)
 
 _SQRT2 = math.sqrt(2.0)
 LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -215,27 +198,121 @@ def _log_ndtr(x):
 
 
 @numba.njit(cache=True)
-def obs_logp(observed, predicted, sigma_eff):
-    """Log-probability of a recorded distance given the true one (0 m recorded: censored)."""
-    if observed <= 0.0:
-        # Recorded at 0 m: the measured distance (true plus noise) stayed below half a step.
-        sigma = math.sqrt(sigma_eff * sigma_eff - DISTANCE_STEP_M * DISTANCE_STEP_M / 12.0)
-        return _log_ndtr((0.5 * DISTANCE_STEP_M - predicted) / sigma)
-    r = (observed - predicted) / sigma_eff
-    return math.log(DISTANCE_STEP_M) - 0.5 * r * r - math.log(sigma_eff) - LOG_SQRT_2PI
+def t_log_beta(dof):
+    """log B(dof / 2, 1 / 2): the Student-t's normalising constant, computed once per table (0 for
+    Gaussian errors, ``dof`` 0)."""
+    if dof <= 0.0:
+        return 0.0
+    return math.lgamma(0.5 * dof) + math.lgamma(0.5) - math.lgamma(0.5 * (dof + 1.0))
 
 
 @numba.njit(cache=True)
-def obs_logp_dse(observed, predicted, sigma_eff):
+def _log_betainc(a, b, x, log_beta):
+    """log of the regularized incomplete beta function I_x(a, b), accurate for small x.
+
+    By its continued fraction (modified Lentz), on the side of (a + 1) / (a + b + 2) where it
+    converges fast; the other side through I_x(a, b) = 1 - I_{1-x}(b, a).
+    """
+    if x <= 0.0:
+        return -math.inf
+    if x >= 1.0:
+        return 0.0
+    if x > (a + 1.0) / (a + b + 2.0):
+        return math.log1p(-math.exp(_log_betainc(b, a, 1.0 - x, log_beta)))
+    tiny = 1e-300
+    c = 1.0
+    d = 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    h = d
+    for m in range(1, 500):
+        for even in (True, False):
+            if even:
+                coef = m * (b - m) * x / ((a + 2.0 * m - 1.0) * (a + 2.0 * m))
+            else:
+                coef = -(a + m) * (a + b + m) * x / ((a + 2.0 * m) * (a + 2.0 * m + 1.0))
+            d = 1.0 + coef * d
+            d = 1.0 / (d if abs(d) > tiny else tiny)
+            c = 1.0 + coef / c
+            c = c if abs(c) > tiny else tiny
+            h *= c * d
+        if abs(c * d - 1.0) < 1e-15:
+            break
+    log_front = a * math.log(x) + b * math.log1p(-x) - log_beta  # log_beta: log B(a, b)
+    return log_front + math.log(h) - math.log(a)
+
+
+@numba.njit(cache=True)
+def _log_t_pdf(x, dof, log_beta):
+    """log density of the standard Student-t distribution with ``dof`` degrees of freedom
+    (``log_beta``: :func:`t_log_beta` of ``dof``)."""
+    return -log_beta - 0.5 * math.log(dof) - 0.5 * (dof + 1.0) * math.log1p(x * x / dof)
+
+
+@numba.njit(cache=True)
+def _log_t_cdf(x, dof, log_beta):
+    """log of the standard Student-t CDF, accurate in the far lower tail."""
+    # P(T < -|x|) = I_{dof / (dof + x^2)}(dof / 2, 1 / 2) / 2
+    log_tail = math.log(0.5) + _log_betainc(0.5 * dof, 0.5, dof / (dof + x * x), log_beta)
+    return log_tail if x < 0.0 else math.log1p(-math.exp(log_tail))
+
+
+@numba.njit(cache=True)
+def _log_cdf(x, dof, log_beta):
+    """log CDF of the standardised error: normal (``dof`` 0) or Student-t."""
+    return _log_ndtr(x) if dof <= 0.0 else _log_t_cdf(x, dof, log_beta)
+
+
+@numba.njit(cache=True)
+def _log_pdf(x, dof, log_beta):
+    """log density of the standardised error: normal (``dof`` 0) or Student-t."""
+    return -0.5 * x * x - LOG_SQRT_2PI if dof <= 0.0 else _log_t_pdf(x, dof, log_beta)
+
+
+@numba.njit(cache=True)
+def _censored_scale(sigma_eff):
+    """The error's scale without the rounding step: a 0 m record is censored, not rounded. [m]"""
+    return math.sqrt(sigma_eff * sigma_eff - DISTANCE_STEP_M * DISTANCE_STEP_M / 12.0)
+
+
+@numba.njit(cache=True)
+def obs_logp(observed, predicted, sigma_eff, dof, log_beta):
+    """Log-probability of a recorded distance given the true one (0 m recorded: censored).
+
+    The error is Gaussian of sd ``sigma_eff`` (``dof`` 0) or Student-t of scale ``sigma_eff``
+    with ``dof`` degrees of freedom (heavy tails: a gross recording error costs a power of its
+    size, not its square).
+    """
+    if observed <= 0.0:
+        # Recorded at 0 m: the measured distance (true plus noise) stayed below half a step.
+        return _log_cdf((0.5 * DISTANCE_STEP_M - predicted) / _censored_scale(sigma_eff), dof, log_beta)
+    r = (observed - predicted) / sigma_eff
+    if dof <= 0.0:
+        return math.log(DISTANCE_STEP_M) - 0.5 * r * r - math.log(sigma_eff) - LOG_SQRT_2PI
+    return math.log(DISTANCE_STEP_M) + _log_t_pdf(r, dof, log_beta) - math.log(sigma_eff)
+
+
+@numba.njit(cache=True)
+def _censored_ratio(x, dof, log_beta):
+    """d log F(x) / dx = f(x) / F(x) of the standardised error, in logs for the far tail."""
+    return math.exp(_log_pdf(x, dof, log_beta) - _log_cdf(x, dof, log_beta))
+
+
+@numba.njit(cache=True)
+def _residual_weight(r, dof):
+    """-d log f(r) / dr divided by r: 1 for Gaussian errors, (dof + 1) / (dof + r^2) for Student-t."""
+    return 1.0 if dof <= 0.0 else (dof + 1.0) / (dof + r * r)
+
+
+@numba.njit(cache=True)
+def obs_logp_dse(observed, predicted, sigma_eff, dof, log_beta):
     """d/d(sigma_eff) of :func:`obs_logp`."""
     if observed <= 0.0:
-        sigma = math.sqrt(sigma_eff * sigma_eff - DISTANCE_STEP_M * DISTANCE_STEP_M / 12.0)
+        sigma = _censored_scale(sigma_eff)
         x = (0.5 * DISTANCE_STEP_M - predicted) / sigma
-        # d log Phi(x) / dx = phi(x) / Phi(x), computed in logs for the far tail; d sigma / d sigma_eff
-        ratio = math.exp(-0.5 * x * x - LOG_SQRT_2PI - _log_ndtr(x))
-        return ratio * (-x / sigma) * (sigma_eff / sigma)
+        # d log F(x) / dx times dx / d sigma times d sigma / d sigma_eff
+        return _censored_ratio(x, dof, log_beta) * (-x / sigma) * (sigma_eff / sigma)
     r = (observed - predicted) / sigma_eff
-    return (r * r - 1.0) / sigma_eff
+    return (_residual_weight(r, dof) * r * r - 1.0) / sigma_eff
 
 
 @numba.njit(cache=True)
@@ -265,11 +342,11 @@ def log_integrand(code, th, row, speed, t):
     lw = -0.5 * r * r - math.log(mu * tau) - LOG_SQRT_2PI + math.log(abs(jac)) + t
     de0 = 0.0
     if row[A_USE1] > 0.5:
-        lw += obs_logp(row[A_D1], d1, se)
-        de0 += obs_slope(row[A_D1], d1, se) * dd1
+        lw += obs_logp(row[A_D1], d1, se, row[A_T_DOF], row[A_T_LOG_BETA])
+        de0 += obs_slope(row[A_D1], d1, se, row[A_T_DOF], row[A_T_LOG_BETA]) * dd1
     if row[A_USE2] > 0.5:
-        lw += obs_logp(row[A_D2], d2, se)
-        de0 += obs_slope(row[A_D2], d2, se) * dd2
+        lw += obs_logp(row[A_D2], d2, se, row[A_T_DOF], row[A_T_LOG_BETA])
+        de0 += obs_slope(row[A_D2], d2, se, row[A_T_DOF], row[A_T_LOG_BETA]) * dd2
     if row[A_MU_LOG_SD] > 0.0:
         # A test skid's friction: log-normal about the road's (independent of e0, median and tau).
         rm = (math.log(row[A_MU_MEASURED]) - math.log(mu)) / row[A_MU_LOG_SD]
@@ -278,106 +355,12 @@ def log_integrand(code, th, row, speed, t):
 
 
 @numba.njit(cache=True)
-def obs_slope(observed, predicted, sigma_eff):
+def obs_slope(observed, predicted, sigma_eff, dof, log_beta):
     """d/d(predicted) of :func:`obs_logp`."""
     if observed <= 0.0:
-        sigma = math.sqrt(sigma_eff * sigma_eff - DISTANCE_STEP_M * DISTANCE_STEP_M / 12.0)
-        x = (0.5 * DISTANCE_STEP_M - predicted) / sigma
-        return -math.exp(-0.5 * x * x - LOG_SQRT_2PI - _log_ndtr(x)) / sigma
-    return (observed - predicted) / (sigma_eff * sigma_eff)
-
-
-@numba.njit(cache=True)
-def _newton(code, th, row, speed, t):
-    """Newton steps on the integrand in t from ``t``: (t, curvature, converged to a maximum)."""
-    h = 1e-3
-    curv = 0.0
-    for _ in range(10):
-        f0 = log_integrand(code, th, row, speed, t)[0]
-        fp = log_integrand(code, th, row, speed, t + h)[0]
-        fm = log_integrand(code, th, row, speed, t - h)[0]
-        if not (math.isfinite(f0) and math.isfinite(fp) and math.isfinite(fm)):
-            return t, curv, False
-        grad = (fp - fm) / (2 * h)
-        curv = (fp - 2 * f0 + fm) / (h * h)
-        if curv >= -1e-6:
-            return t, curv, False
-        step = max(-1.0, min(1.0, -grad / curv))
-        t += step
-        if abs(step) < 1e-7:
-            return t, curv, True
-    return t, curv, False
-
-
-@numba.njit(cache=True)
-def _curvature_scale(curv):
-    """Width in t of the Gaussian that matches curvature ``curv`` (1 where there is none), at most 3."""
-    scale = 1.0 / math.sqrt(-curv) if curv < -1e-6 else 1.0
-    return min(scale, 3.0)
-
-
-@numba.njit(cache=True)
-def _mode(code, th, row, speed, t_start):
-    """Mode and curvature scale of the integrand in t = log z.
-
-    Newton from ``t_start`` (the mode found at nearby parameters) when given,
-    else from the best point of a grid search; the grid is the fallback
-    whenever Newton does not find a maximum.
-    """
-    if math.isfinite(t_start):
-        t, curv, ok = _newton(code, th, row, speed, t_start)
-        if ok:
-            return t, _curvature_scale(curv)
-    best_v = -math.inf
-    t = 0.0
-    for k in range(N_GRID):
-        tg = T_MIN + (T_MAX - T_MIN) * k / (N_GRID - 1)
-        v = log_integrand(code, th, row, speed, tg)[0]
-        if v > best_v:
-            t, best_v = tg, v
-    if not math.isfinite(best_v):
-        return t, 1.0
-    t, curv, _ = _newton(code, th, row, speed, t)
-    return t, _curvature_scale(curv)
-
-
-@numba.njit(cache=True)
-def accident_nodes(code, th, row, speeds, t_start, work, pcoll):
-    """One accident's quadrature nodes in ``work`` (``W_*``) and ``pcoll``; returns their centre, scale in t.
-
-    Beside the log weights it keeps, per node, the log integrand itself
-    (``W_LI``) and the friction (``W_MU``), which the gradient reuses.
-
-    Adaptive Gauss-Hermite quadrature in t = log z: nodes centred on the mode
-    of the integrand at the middle speed of the step and scaled by its
-    curvature, so that accidents the model fits badly (their mass far in the
-    tails) are integrated as accurately as the rest.
-    """
-    nq = speeds.size
-    vmid = 0.0
-    for k in range(nq):
-        vmid += speeds[k] / nq
-    tc, st = _mode(code, th, row, vmid, t_start)
-    log_median = math.log(median_of(th, row))
-    # A measured friction pins z at each speed: the integrand is a narrow ridge across the speed
-    # step, and each speed node gets its own mode and scale (else one centre serves them all).
-    ridge = row[A_MU_LOG_SD] > 0.0
-    for k in range(nq):
-        v = speeds[k]
-        tk, sk = _mode(code, th, row, v, tc) if ridge else (tc, st)
-        mu_c = point(code, th, row, v, 0.0)[0]
-        pcoll[k] = collision_probability(mu_c, log_median, th[P_TAU])
-        for j in range(HERMITE_X.size):
-            t = tk + _SQRT2 * sk * HERMITE_X[j]
-            lw, d1, d2, vi, mu, de0 = log_integrand(code, th, row, v, t)
-            work[W_LI, k, j] = lw
-            work[W_MU, k, j] = mu
-            work[W_DE0, k, j] = de0
-            work[W_Z, k, j] = math.exp(t)
-            work[W_LOGW, k, j] = (
-                lw + math.log(_SQRT2 * sk * HERMITE_WXE[j]) if math.isfinite(lw) else -math.inf
-            )
-            work[W_D1, k, j] = d1
-            work[W_D2, k, j] = d2
-            work[W_VI, k, j] = vi
-    return tc, st
+        sigma = _censored_scale(sigma_eff)
+        return -_censored_ratio((0.5 * DISTANCE_STEP_M - predicted) / sigma, dof, log_beta) / sigma
+    if dof <= 0.0:
+        return (observed - predicted) / (sigma_eff * sigma_eff)
+    r = (observed - predicted) / sigma_eff
+    return _residual_weight(r, dof) * r / sigma_eff

@@ -15,9 +15,7 @@ import numpy as np
 
 from lib.gap.model import layout as L
 from lib.gap.model._integrand import (
-    HERMITE_X,
     LOG_SQRT_2PI,
-    accident_nodes,
     collision_probability,
     log_integrand,
     median_of,
@@ -26,15 +24,29 @@ from lib.gap.model._integrand import (
     sigma_eff,
     speed_weights,
 )
+from lib.gap.model._nodes import N_NODES, accident_nodes
 
 __all__ = ["forward_kernel", "loglik_grad_kernel", "loglik_many_kernel", "node_kernel", "speed_kernel"]
 
 
 @numba.njit(cache=True)
 def node_kernel(code, th, rows, speeds, work, pcoll, mode_cache):
-    """Every accident's quadrature nodes (see :func:`accident_nodes`); ``work`` is (n, L.N_WORK, Q, G)."""
+    """Every accident's quadrature nodes (see :func:`accident_nodes`); ``work`` is (n, L.N_WORK, Q, G).
+
+    Returns the number of columns any accident used: beyond it, and beyond each accident's own
+    up to it, the columns carry no weight.
+    """
+    widest = 0
     for i in range(speeds.shape[0]):
-        mode_cache[i] = accident_nodes(code, th, rows[i], speeds[i], mode_cache[i], work[i], pcoll[i])[0]
+        t_mode, _, used = accident_nodes(code, th, rows[i], speeds[i], mode_cache[i], work[i], pcoll[i])
+        mode_cache[i] = t_mode
+        widest = max(widest, used)
+        for k in range(speeds.shape[1]):
+            for j in range(used, work.shape[3]):
+                work[i, L.W_LOGW, k, j] = -math.inf
+                work[i, L.W_D1, k, j] = 0.0
+                work[i, L.W_D2, k, j] = 0.0
+    return widest
 
 
 @numba.njit(cache=True)
@@ -53,9 +65,8 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
     difference of the log integrand at each node (``h_magnitude``).
     """
     nq = speeds.shape[1]
-    ng = HERMITE_X.size
     weights = speed_weights(nq)
-    work = np.empty((L.N_WORK, nq, ng))
+    work = np.empty((L.N_WORK, nq, N_NODES))
     pcoll = np.empty(nq)
     tau = th[L.P_TAU]
     se = sigma_eff(th[L.P_SIGMA])
@@ -68,10 +79,12 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
         row = rows[i]
         d1obs = row[L.A_D1]
         d2obs = row[L.A_D2]
+        dof = row[L.A_T_DOF]
+        lb = row[L.A_T_LOG_BETA]
         snowy = row[L.A_SURFACE] == 1.0
         median = median_of(th, row)
         log_median = math.log(median)
-        tc, st = accident_nodes(code, th, row, speeds[i], mode_cache[i], work, pcoll)
+        tc, st, ng = accident_nodes(code, th, row, speeds[i], mode_cache[i], work, pcoll)
         mode_cache[i] = tc
         logw = work[L.W_LOGW]
         top = -math.inf
@@ -119,7 +132,8 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
                 r = (math.log(work[L.W_MU, k, j]) - log_median) / tau
                 g_med += w * r / (tau * median)
                 g_tau += w * (r * r - 1.0) / tau
-                g_sig += w * dse * (obs_logp_dse(d1obs, d1, se) + obs_logp_dse(d2obs, d2, se))
+                noise = obs_logp_dse(d1obs, d1, se, dof, lb) + obs_logp_dse(d2obs, d2, se, dof, lb)
+                g_sig += w * dse * noise
                 g_e0 += w * work[L.W_DE0, k, j]
                 if magnitude_grad:
                     lw_h = log_integrand(code, th_h, row, v, math.log(work[L.W_Z, k, j]))[0]
@@ -146,15 +160,14 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
 @numba.njit(cache=True)
 def speed_kernel(code, th, rows, grid, out):
     """log p(both distances | true speed), unnormalised, per accident and grid speed: ``out`` (n, grid)."""
-    ng = HERMITE_X.size
-    work = np.empty((L.N_WORK, 1, ng))
+    work = np.empty((L.N_WORK, 1, N_NODES))
     pcoll = np.empty(1)
     speed = np.empty(1)
     for i in range(rows.shape[0]):
         mode = math.nan
         for s in range(grid.size):
             speed[0] = grid[s]
-            mode = accident_nodes(code, th, rows[i], speed, mode, work, pcoll)[0]
+            mode, _, ng = accident_nodes(code, th, rows[i], speed, mode, work, pcoll)
             top = -math.inf
             for j in range(ng):
                 top = max(top, work[L.W_LOGW, 0, j])

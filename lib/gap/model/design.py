@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from lib.data import DataError, masses_kg, require_struck_at_rest, speed_steps_kmh
 from lib.gap.model import layout
-from lib.gap.model._integrand import LEGENDRE_U, LEGENDRE_U_MEASURED
+from lib.gap.model._integrand import LEGENDRE_U, LEGENDRE_U_MEASURED, t_log_beta
 from lib.units import kmh_to_mps
 
 __all__ = [
@@ -18,7 +19,7 @@ __all__ = [
     "design_from_table",
 ]
 
-_SCALARS = ("mu_log_sd",)
+_SCALARS = ("mu_log_sd", "t_dof")
 
 MIN_ACCIDENTS = 6
 """The diagnosis refuses smaller tables: too few accidents to fit five shared parameters."""
@@ -49,6 +50,9 @@ class Design:
         A road friction measured at the scene (a test skid), NaN where not measured. [-]
     mu_log_sd : float
         The measurement's error: the sd of its log (about its relative error). [-]
+    t_dof : float
+        The recorded distances' error model: 0 for Gaussian errors of sd ``sigma_d``, else Student-t
+        errors of scale ``sigma_d`` with these degrees of freedom (:meth:`with_t_errors`). [-]
     """
 
     case: np.ndarray
@@ -63,6 +67,7 @@ class Design:
     reported_kmh: np.ndarray
     mu_measured: np.ndarray | None = field(default=None, compare=False)
     mu_log_sd: float = 0.1
+    t_dof: float = 0.0
 
     @property
     def n(self):
@@ -75,7 +80,7 @@ class Design:
             for f in fields(self)
             if f.name not in _SCALARS
         }
-        return Design(**arrays, mu_log_sd=self.mu_log_sd)
+        return Design(**arrays, **{k: getattr(self, k) for k in _SCALARS})
 
     def with_friction(self, mu_measured, mu_log_sd=0.1):
         """This design with a road friction measured in each accident (NaN: not measured)."""
@@ -83,6 +88,13 @@ class Design:
         if np.any(mu[np.isfinite(mu)] <= 0.0) or not mu_log_sd > 0.0:
             raise ValueError("a measured friction and its error must be positive")
         return replace(self, mu_measured=mu, mu_log_sd=float(mu_log_sd))
+
+    def with_t_errors(self, dof):
+        """This design with Student-t errors of ``dof`` degrees of freedom on the recorded distances
+        (0: Gaussian errors)."""
+        if not (dof == 0.0 or (math.isfinite(dof) and dof > 0.0)):
+            raise ValueError(f"Student-t degrees of freedom must be positive (0: Gaussian), not {dof}")
+        return replace(self, t_dof=float(dof))
 
     @cached_property
     def speed_nodes(self):
@@ -124,6 +136,8 @@ class Design:
         known = np.isfinite(measured)
         rows[:, layout.A_MU_MEASURED] = np.where(known, measured, 1.0)
         rows[:, layout.A_MU_LOG_SD] = np.where(known, self.mu_log_sd, 0.0)
+        rows[:, layout.A_T_DOF] = self.t_dof
+        rows[:, layout.A_T_LOG_BETA] = t_log_beta(self.t_dof)
         return rows
 
 

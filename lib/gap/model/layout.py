@@ -12,6 +12,8 @@ __all__ = [
     "A_M1",
     "A_M2",
     "A_MU_LOG_SD",
+    "A_T_DOF",
+    "A_T_LOG_BETA",
     "A_MU_MEASURED",
     "A_SURFACE",
     "A_USE1",
@@ -83,9 +85,24 @@ N_PARAMS = 6
 
 # One accident: surface (0 icy, 1 snowy), braking distance [m], masses [kg], recorded post-impact
 # distances [m], whether each distance enters the likelihood (1.0) or is predicted (0.0), and a
-# measured road friction (a test skid's) with the sd of its log (0: not measured).
-A_SURFACE, A_BRAKING, A_M1, A_M2, A_D1, A_D2, A_USE1, A_USE2, A_MU_MEASURED, A_MU_LOG_SD = range(10)
-N_ROW = 10
+# measured road friction (a test skid's) with the sd of its log (0: not measured), and the degrees
+# of freedom of the recorded distances' Student-t errors (0: Gaussian errors) with the log of their
+# normalising constant's beta function (computed once per table).
+(
+    A_SURFACE,
+    A_BRAKING,
+    A_M1,
+    A_M2,
+    A_D1,
+    A_D2,
+    A_USE1,
+    A_USE2,
+    A_MU_MEASURED,
+    A_MU_LOG_SD,
+    A_T_DOF,
+    A_T_LOG_BETA,
+) = range(12)
+N_ROW = 12
 
 # Quadrature workspace of one accident: log weight, both distances, impact speed, z, the log
 # integrand itself, the friction and the integrand's slope in e0, at each (speed node, t node).

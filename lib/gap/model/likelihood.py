@@ -19,6 +19,7 @@ from lib.data import DISTANCE_STEP_M
 from lib.gap.model import _integrand as I
 from lib.gap.model import _kernels as K
 from lib.gap.model import effects, layout
+from lib.gap.model._nodes import N_NODES
 from lib.ranges import BASE
 from lib.units import kmh_to_mps, mps_to_kmh
 
@@ -215,9 +216,11 @@ def node_terms(p, design, use1=True, use2=True):
     """Per accident and node: log weight (prior x used likelihoods) and both distances, each (n, Q, G)."""
     speeds = speed_nodes(design)
     n, nq = speeds.shape
-    work = np.empty((n, layout.N_WORK, nq, I.N_SLIDE))
+    work = np.empty((n, layout.N_WORK, nq, N_NODES))
     pcoll = np.empty((n, nq))
-    K.node_kernel(p.code, p.kernel_vector(), design.rows(use1, use2), speeds, work, pcoll, np.full(n, np.nan))
+    rows = design.rows(use1, use2)
+    used = K.node_kernel(p.code, p.kernel_vector(), rows, speeds, work, pcoll, np.full(n, np.nan))
+    work = work[..., :used]  # beyond: columns no rule used
     return work[:, layout.W_LOGW], work[:, layout.W_D1], work[:, layout.W_D2]
 
 

@@ -104,3 +104,90 @@ def test_a_measured_friction_likelihood_matches_a_fine_reference(accidents, vehi
     ours = loglik(p, d)
     for i in (1, 3, 13):
         assert ours[i] == pytest.approx(_fine_loglik(p, d, i), abs=0.03)
+
+
+# Student-t errors of the recorded distances (Design.with_t_errors).
+
+
+@pytest.mark.parametrize("dof", [1.0, 3.0, 30.0])
+def test_student_t_error_density_and_cdf_equal_scipy(dof):
+    from scipy import stats
+
+    for x in (-200.0, -20.0, -4.0, -1.0, -0.2, 0.0, 0.5, 2.0, 9.0):
+        log_beta = I.t_log_beta(dof)
+        assert I._log_t_pdf(x, dof, log_beta) == pytest.approx(stats.t.logpdf(x, dof), rel=1e-12, abs=1e-12)
+        assert I._log_t_cdf(x, dof, log_beta) == pytest.approx(stats.t.logcdf(x, dof), rel=1e-10, abs=1e-12)
+
+
+@pytest.mark.parametrize("observed", [0.0, 1.3, 4.0])
+def test_student_t_error_slopes_equal_finite_differences(observed):
+    # Both slopes of a recorded distance's log-probability (in the true distance and in the scale),
+    # censored (0 m) and not, with a gross error among them.
+    se, h = I.sigma_eff(0.12), 1e-6
+    for dof in (1.5, 4.0):
+        log_beta = I.t_log_beta(dof)
+
+        def logp(predicted, scale, dof=dof, log_beta=log_beta):
+            return I.obs_logp(observed, predicted, scale, dof, log_beta)
+
+        for predicted in (0.9, 1.2, 3.5):
+            slope = I.obs_slope(observed, predicted, se, dof, log_beta)
+            numeric = (logp(predicted + h, se) - logp(predicted - h, se)) / (2 * h)
+            assert slope == pytest.approx(numeric, rel=1e-5, abs=1e-7)
+            dse = I.obs_logp_dse(observed, predicted, se, dof, log_beta)
+            numeric = (logp(predicted, se + h) - logp(predicted, se - h)) / (2 * h)
+            assert dse == pytest.approx(numeric, rel=1e-5, abs=1e-7)
+
+
+def test_student_t_errors_tend_to_gaussian_errors(accidents, vehicles):
+    d = design_from_table(accidents, vehicles)
+    p = Params(0.15, 0.25, 0.3, 0.15, 0.12, "none", 0.0)
+    gaussian = loglik(p, d)
+    # The leading difference is r^4 / (4 dof) for a residual of r scales (0.004 nats at case 2's 20);
+    # the rest is the two rules' quadrature error, each within 0.03 of a fine reference.
+    np.testing.assert_allclose(loglik(p, d.with_t_errors(1e7)), gaussian, atol=0.03)
+    # Heavy tails: an accident far out of the model (case 2's striking car recorded at 0 m) costs
+    # less under Student-t errors than under Gaussian errors.
+    heavy = loglik(p, d.with_t_errors(3.0))
+    worst = int(np.argmin(gaussian))
+    assert heavy[worst] > gaussian[worst] + 5.0
+
+
+def test_student_t_likelihood_matches_a_fine_reference(accidents, vehicles):
+    # Heavy-tailed errors can make an accident's integrand in z two-peaked (the friction prior's mode
+    # and the data's): the adaptive nodes must still find its integral (Table 1, with case 2).
+    d = design_from_table(accidents, vehicles).with_t_errors(2.0)
+    p = Params(0.15, 0.25, 0.3, 0.15, 0.12, "none", 0.0)
+    np.testing.assert_allclose(loglik(p, d), brute_loglik(p, d), atol=0.03)
+
+
+@pytest.mark.parametrize("table", ["real", "synthetic"])
+def test_student_t_gradient_equals_finite_differences(accidents, vehicles, table):
+    # Table 1, and a synthetic table where accident 5's integrand has two peaks (one where each
+    # recorded distance is met). The nodes are held fixed in the gradient and move with the
+    # parameters in the differences: agreement to 0.5 % (0.22 % at worst, measured).
+    if table == "synthetic":
+        accidents = generate(accidents, vehicles, "none", seed=2)[0]
+    d = design_from_table(accidents, vehicles).with_t_errors(3.0)
+    p = Params(0.15, 0.24, 0.25, 0.15, 0.12, "struck_rolling", 0.4)
+    _, g = loglik_and_grad(p, d)
+    x = p.vector()
+    for j in range(x.size):
+        h = 1e-6 * max(abs(x[j]), 0.05)
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        fd = (
+            loglik(Params.from_vector(up, "struck_rolling"), d).sum()
+            - loglik(Params.from_vector(down, "struck_rolling"), d).sum()
+        ) / (2 * h)
+        assert g[:, j].sum() == pytest.approx(fd, rel=5e-3, abs=0.05)
+
+
+def test_student_t_finds_each_peak_of_a_two_peaked_integrand(accidents, vehicles):
+    # Accident 5 of that synthetic table: the striking car's distance is met at t = 3.06, the struck
+    # car's at t = 2.60, and the grid's best point lies by the lower peak, 4 nats under the other.
+    d = design_from_table(generate(accidents, vehicles, "none", seed=2)[0], vehicles).with_t_errors(3.0)
+    p = Params(0.15, 0.24, 0.25, 0.15, 0.12, "struck_rolling", 0.4)
+    one = d.take([4])
+    assert loglik(p, one)[0] == pytest.approx(brute_loglik(p, one)[0], abs=0.01)
