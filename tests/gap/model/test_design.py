@@ -78,3 +78,19 @@ def test_take_and_the_speed_nodes(null_design):
     for nodes in (plain, measured):
         assert (nodes > d.speed_lo[:, None]).all() and (nodes < d.speed_hi[:, None]).all()
         np.testing.assert_allclose(nodes.mean(axis=1), 0.5 * (d.speed_lo + d.speed_hi))  # symmetric
+
+
+def test_student_t_errors_are_packed_and_kept_and_bad_degrees_of_freedom_refused(null_design):
+    import math
+
+    from scipy.special import betaln
+
+    assert (null_design.rows()[:, layout.A_T_DOF] == 0.0).all()  # Gaussian unless asked
+    heavy = null_design.with_t_errors(3.0)
+    rows = heavy.rows()
+    assert (rows[:, layout.A_T_DOF] == 3.0).all()
+    np.testing.assert_allclose(rows[:, layout.A_T_LOG_BETA], betaln(1.5, 0.5), rtol=1e-12)
+    assert heavy.take([1, 0]).t_dof == 3.0 and heavy.with_t_errors(0.0).t_dof == 0.0
+    for bad in (-1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="degrees of freedom must be positive"):
+            null_design.with_t_errors(bad)
