@@ -250,12 +250,14 @@ def test_no_subpackage_of_gap_holds_more_than_nine_modules():
 
 
 def test_imports_run_one_way_inside_gap():
-    """``model`` <- ``inference`` <- ``checks``/``answer`` <- ``diagnosis``/``result`` <- ``validation``."""
+    """``model`` <- ``inference`` <- ``checks``/``answer``/``error_models`` <- ``diagnosis``/``result``
+    <- ``validation``."""
     floor = {
         "model": 0,
         "inference": 1,
         "checks": 2,
         "answer": 2,
+        "error_models": 2,
         "diagnosis": 3,
         "result": 3,
         "text": 3,

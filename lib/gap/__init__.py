@@ -86,6 +86,8 @@ Layout, in the order the method runs (each subpackage lists its modules):
   ``next_measurement`` which extra measurement would settle the answer (simulated from the candidates)
   ``sensitivity``   how the one answer moves under each prior, range and accident left out
 ``answer``        the one answer: one posterior over effect x scope x error model
+``error_models``  the recorded distances' error models (Gaussian, Student-t, an outlier component),
+                  each one's evidences over the menu
 ``diagnosis``     the diagnosis in stages: detect, calibrate, name, measure the gap, check (:func:`diagnose`)
 ``result``        what each stage found, and the whole answer (:class:`Diagnosis`: text, JSON, record)
 ``text``          the answer in words, built from the run (the summary, the index's "What we found")

@@ -3,27 +3,22 @@
 The hypotheses are the baseline ``none`` and every menu effect, each with its scope (``all``: in
 every accident; ``share``: in a share of the accidents, each independently, the share uniform over
 0-1, for the effects where that is physical, :data:`lib.gap.checks.mixtures.PARTIAL`), under each
-error model of the recorded distances:
-
-* ``gauss``: Gaussian with ``sigma_d`` uniform over its plausible range (:mod:`lib.ranges`);
-* ``outlier``: the same, plus an outlier component per accident
-  (:class:`lib.gap.model.likelihood.Outliers`) whose share is learned under a Beta prior
-  (:data:`OUTLIER_SHARE_PRIOR`), integrated by equal-mass quadrature over that prior.
+error model of the recorded distances (:mod:`lib.gap.error_models`: Gaussian; Student-t, its
+degrees of freedom learned; Gaussian with an outlier component, its share learned).
 
 Every hypothesis' marginal likelihood is computed the same way (Laplace over the shared parameters
 in logit coordinates, quadrature over the magnitude, :mod:`lib.gap.inference.evidence`; trapezoid
-over the effect's share; quadrature over the outlier share), so their posterior is one
-distribution. The prior: the effects' shares of :func:`lib.gap.inference.posterior.prior_shares`, a
-partial effect's share split evenly between its two scopes, and the error models equally likely
-(:data:`PRIOR_ERROR`). The headline answer is the most probable (effect, scope), summed over the
-error models.
+over the effect's share; quadrature over the degrees of freedom or the outlier share), so their
+posterior is one distribution. The prior: the effects' shares of
+:func:`lib.gap.inference.posterior.prior_shares`, a partial effect's share split evenly between its
+two scopes, and the error models equally likely (:data:`PRIOR_ERROR`). The headline answer is the
+most probable (effect, scope), summed over the error models.
 
 :func:`sampler_check` computes every hypothesis' evidence again by nested sampling
 (:func:`lib.gap.inference.samplers.nested_log_z`); where any of the log Bayes factors against the
 baseline with Gaussian errors differs by more than :data:`SAMPLER_TOLERANCE` between the two methods,
 the sampler's evidences are used for every hypothesis, and the table says so.
 
-Not yet in the space: a Student-t error model.
 """
 
 from __future__ import annotations
@@ -34,11 +29,19 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 from scipy.special import logsumexp
-from scipy.stats import beta
 
-from lib.gap.checks.mixtures import FRACTIONS, PARTIAL, share_evidence
-from lib.gap.inference.evidence import menu_evidence
-from lib.gap.inference.fitting import fit
+from lib.gap.checks.mixtures import FRACTIONS, PARTIAL
+from lib.gap.error_models import (
+    ERROR_MODELS,
+    N_SHARE_NODES,
+    OUTLIER_SHARE_PRIOR,
+    PRIOR_ERROR,
+    error_model_log_z,
+    outlier_log_z,
+    outlier_share_nodes,
+    student_log_z,
+)
+from lib.gap.inference.evidence import N_DOF_NODES, T_DOF_PRIOR, DegreesOfFreedom
 from lib.gap.inference.posterior import prior_shares
 from lib.gap.inference.samplers import NESTED_LIVE, nested_log_z
 from lib.gap.model import effects
@@ -46,68 +49,21 @@ from lib.gap.model.likelihood import Outliers
 from lib.parallel import run_parallel
 
 __all__ = [
-    "ERROR_MODELS",
-    "ERROR_MODEL_WORDS",
-    "N_SHARE_NODES",
-    "OUTLIER_SHARE_PRIOR",
-    "PRIOR_ERROR",
     "REFERENCE",
     "SAMPLER_TOLERANCE",
     "SCOPES",
     "ModelSpace",
-    "error_model_log_z",
     "model_space",
-    "outlier_log_z",
-    "outlier_share_nodes",
     "sampler_check",
 ]
 
-ERROR_MODELS = ("gauss", "outlier")
-"""The error models of the recorded distances."""
-ERROR_MODEL_WORDS = {"gauss": "Gaussian errors", "outlier": "an outlier component"}
-"""Each error model in words."""
 SCOPES = ("all", "share")
 """Where an effect acts: in every accident, or in a learned share of them."""
-PRIOR_ERROR = {"gauss": 0.5, "outlier": 0.5}
-"""Prior probability of each error model (assumption: no reason to favour either)."""
-OUTLIER_SHARE_PRIOR = (1.0, 19.0)
-"""Beta(a, b) prior of the share of outlying accidents: mean 5 % (the fixed share it replaces), 90 %
-of its mass below 11.4 % (assumption: a gross recording error in about one accident of twenty)."""
-N_SHARE_NODES = 5
-"""Equal-mass nodes of the quadrature over the outlier share's prior."""
 KEYS = ("effect", "scope", "probability")
 SAMPLER_TOLERANCE = 0.3
 """Laplace's evidences are kept where every log Bayes factor is within this of the sampler's. [nats]"""
 REFERENCE = ("gauss", "none", "all")
 """The hypothesis the log Bayes factors of the sampler check are taken against."""
-
-
-def outlier_share_nodes(prior=OUTLIER_SHARE_PRIOR, n=N_SHARE_NODES):
-    """The outlier shares the evidence is measured at: the prior's quantiles at (k + 1/2) / n.
-
-    Each node carries 1/n of the prior mass, so the evidence over the prior is the mean of the
-    evidences at the nodes.
-    """
-    a, b = prior
-    if not (a > 0 and b > 0):
-        raise ValueError(f"Beta prior of the outlier share needs a, b > 0, not {prior}")
-    return tuple(float(beta.ppf((k + 0.5) / n, a, b)) for k in range(n))
-
-
-def error_model_log_z(design, start, menu, outliers=None, fractions=FRACTIONS, ranges=None):
-    """log evidence of every (effect, scope) under one likelihood: ``{(effect, scope): log Z}``.
-
-    ``start``: where the fit of the baseline under this likelihood starts. [nats]
-    """
-    base = fit(design, start=start, outliers=outliers)
-    evidences = menu_evidence(design, base.params, menu, outliers=outliers, ranges=ranges)
-    out = {(eid, "all"): ev.log_z for eid, ev in evidences.items()}
-    log_z0 = evidences["none"].log_z
-    for eid in menu:
-        if eid in PARTIAL:
-            log_bf, _, _ = share_evidence(design, base.params, eid, fractions, outliers, ranges)
-            out[(eid, "share")] = log_z0 + log_bf
-    return out
 
 
 def _hypothesis_table(log_z, menu, prior_none, prior_error):
@@ -151,6 +107,10 @@ class ModelSpace:
         The Beta prior of the outlier share.
     share_nodes : tuple
         The outlier shares the evidence was measured at.
+    dof_prior : tuple
+        The log-uniform prior range of the Student-t degrees of freedom.
+    dof : DegreesOfFreedom or None
+        What the table says of the degrees of freedom (None without the Student-t model).
     """
 
     log_z: dict
@@ -159,6 +119,8 @@ class ModelSpace:
     prior_error: dict
     share_prior: tuple
     share_nodes: tuple
+    dof_prior: tuple = T_DOF_PRIOR
+    dof: DegreesOfFreedom | None = None
     sampled: dict | None = None  # {(error model, effect, scope): (Laplace log Z, sampler log Z, its error)}
     evidence_from: str | None = None  # once checked: "laplace" or "sampler", for every hypothesis
 
@@ -181,10 +143,15 @@ class ModelSpace:
 
     def reweighted(self, prior_none=None, prior_error=None):
         """The same evidences under another prior of ``none`` or of the error models (no refit)."""
+        if prior_error is not None:
+            prior_error = _check_prior_error(prior_error)
+            missing = sorted(e for e, w in prior_error.items() if w > 0.0 and e not in self.log_z)
+            if missing:
+                raise ValueError(f"error-model priors name models this space did not compute: {missing}")
         return replace(
             self,
             prior_none=self.prior_none if prior_none is None else prior_none,
-            prior_error=self.prior_error if prior_error is None else _check_prior_error(prior_error),
+            prior_error=self.prior_error if prior_error is None else prior_error,
         )
 
     def answers(self):
@@ -210,15 +177,18 @@ class ModelSpace:
             e: dict(zip(KEYS, self.reweighted(prior_error={e: 1.0}).headline(), strict=True))
             for e in self.log_z
         }
-        return {
+        out = {
             "effect": effect,
             "scope": scope,
             "probability": probability,
             "error_model_probabilities": self.error_model_probabilities(),
             "by_error_model": alone,
         }
+        if self.dof is not None:  # the Student-t degrees of freedom, as the baseline learns them
+            out["dof"] = {"median": self.dof.median, "low": self.dof.low, "high": self.dof.high}
+        return out
 
-    def replaced(self, log_z, share_prior=None, share_nodes=None):
+    def replaced(self, log_z, share_prior=None, share_nodes=None, dof_prior=None, dof=None):
         """The space with other evidences (a sensitivity's recomputed ones)."""
         return replace(
             self,
@@ -227,6 +197,8 @@ class ModelSpace:
             evidence_from=None,
             share_prior=self.share_prior if share_prior is None else tuple(share_prior),
             share_nodes=self.share_nodes if share_nodes is None else tuple(share_nodes),
+            dof_prior=self.dof_prior if dof_prior is None else tuple(dof_prior),
+            dof=self.dof if dof is None else dof,
         )
 
     def table(self):
@@ -237,9 +209,10 @@ class ModelSpace:
 
 
 def _sample_one(task):
-    design, error_model, effect, scope, share_prior, nlive, seed = task
+    design, error_model, effect, scope, share_prior, dof_prior, nlive, seed = task
     outliers = Outliers() if error_model == "outlier" else None
-    return nested_log_z(design, effect, scope == "share", outliers, share_prior, nlive, seed)
+    dof = dof_prior if error_model == "student" else None
+    return nested_log_z(design, effect, scope == "share", outliers, share_prior, nlive, seed, dof)
 
 
 def sampler_check(space, design, nlive=NESTED_LIVE, seed=0, n_jobs=1, tolerance=SAMPLER_TOLERANCE):
@@ -271,7 +244,10 @@ def sampler_check(space, design, nlive=NESTED_LIVE, seed=0, n_jobs=1, tolerance=
     keys = [(e, eff, sc) for e, by_key in space.log_z.items() for (eff, sc) in by_key]
     if REFERENCE not in keys:
         raise ValueError(f"the sampler check needs the reference hypothesis {REFERENCE} in the space")
-    tasks = [(design, e, eff, sc, space.share_prior, nlive, seed + k) for k, (e, eff, sc) in enumerate(keys)]
+    tasks = [
+        (design, e, eff, sc, space.share_prior, space.dof_prior, nlive, seed + k)
+        for k, (e, eff, sc) in enumerate(keys)
+    ]
     results = dict(zip(keys, run_parallel(_sample_one, tasks, n_jobs=n_jobs), strict=True))
     ref_laplace = space.log_z[REFERENCE[0]][REFERENCE[1:]]
     ref_sampler = results[REFERENCE][0]
@@ -291,15 +267,6 @@ def sampler_check(space, design, nlive=NESTED_LIVE, seed=0, n_jobs=1, tolerance=
     return replace(space, log_z=log_z, sampled=sampled, evidence_from="laplace" if agree else "sampler")
 
 
-def outlier_log_z(design, start, menu, nodes, fractions=FRACTIONS, ranges=None):
-    """log evidence of every (effect, scope) with the outlier component, its share over ``nodes``.
-
-    The mean over the equal-mass nodes of the evidence at each share. [nats]
-    """
-    at_nodes = [error_model_log_z(design, start, menu, Outliers(share=s), fractions, ranges) for s in nodes]
-    return {key: float(logsumexp([z[key] for z in at_nodes]) - math.log(len(nodes))) for key in at_nodes[0]}
-
-
 def model_space(
     design,
     start,
@@ -310,6 +277,8 @@ def model_space(
     n_share_nodes=N_SHARE_NODES,
     fractions=FRACTIONS,
     ranges=None,
+    dof_prior=T_DOF_PRIOR,
+    n_dof_nodes=N_DOF_NODES,
 ):
     """The posterior over effect x scope x error model (see the module text).
 
@@ -333,6 +302,10 @@ def model_space(
         Nodes of the trapezoid over a partial effect's share.
     ranges : dict, optional
         ``{shared parameter or effect: (low, high)}`` in place of its prior range.
+    dof_prior : tuple
+        Log-uniform prior range of the Student-t degrees of freedom.
+    n_dof_nodes : int
+        Nodes of the quadrature over the degrees of freedom.
 
     Returns
     -------
@@ -342,15 +315,18 @@ def model_space(
     ------
     ValueError
         Error-model priors that do not sum to 1 or name an unknown model; a Beta prior with a
-        parameter not above 0.
+        parameter not above 0; a degrees-of-freedom range not within (0, inf).
     """
     menu = tuple(effects.MENU if menu is None else menu)
     prior_error = _check_prior_error(PRIOR_ERROR if prior_error is None else prior_error)
     prior_shares(menu, prior_none)  # refuses a prior of none outside (0, 1) before any work
     nodes = outlier_share_nodes(share_prior, n_share_nodes)
+    dof = None
     log_z = {}
     if prior_error.get("gauss", 0.0) > 0.0:
         log_z["gauss"] = error_model_log_z(design, start, menu, None, fractions, ranges)
+    if prior_error.get("student", 0.0) > 0.0:
+        log_z["student"], dof = student_log_z(design, start, menu, dof_prior, n_dof_nodes, fractions, ranges)
     if prior_error.get("outlier", 0.0) > 0.0:
         log_z["outlier"] = outlier_log_z(design, start, menu, nodes, fractions, ranges)
-    return ModelSpace(log_z, menu, prior_none, prior_error, tuple(share_prior), nodes)
+    return ModelSpace(log_z, menu, prior_none, prior_error, tuple(share_prior), nodes, tuple(dof_prior), dof)

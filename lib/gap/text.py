@@ -7,16 +7,20 @@ every case list lists all the accidents that meet its rule.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from lib.gap.answer import ERROR_MODEL_WORDS, SAMPLER_TOLERANCE
-from lib.gap.checks.location import present_parameters, range_end
+from lib.gap.answer import SAMPLER_TOLERANCE
+from lib.gap.checks.location import EDGE_SHARE, present_parameters, range_end
 from lib.gap.checks.verdict import MISFIT_VERDICTS, VERDICT_WORDS
+from lib.gap.error_models import ERROR_MODEL_WORDS
 from lib.gap.inference.null_tables import ALPHA
 from lib.gap.model import effects
 from lib.ranges import PLAUSIBLE, SHARED
 
 __all__ = [
+    "dof_sentence",
     "PARAMETER_WORDS",
     "answer_sentence",
     "cases_words",
@@ -272,6 +276,31 @@ def without_sentence(without):
 
 def _probability(p):
     return f"{p:.3f}" if p >= 0.0005 else "< 0.001"
+
+
+def dof_sentence(space):
+    """What the table says of the Student-t errors' degrees of freedom, in one sentence ("" without
+    that error model); an interval reaching an end of the log-uniform prior says so."""
+    dof = space.dof
+    if dof is None:
+        return ""
+    low, high = space.dof_prior
+    span = math.log(high / low)
+    ends = []
+    if math.log(dof.low / low) <= EDGE_SHARE * span:
+        ends.append("lower")
+    if math.log(high / dof.high) <= EDGE_SHARE * span:
+        ends.append("upper")
+    limited = (
+        f"; the interval reaches the prior's {' and '.join(ends)} end, so there the prior, not the data, "
+        "bounds it"
+        if ends
+        else ""
+    )
+    return (
+        f"With Student-t errors the baseline learns their degrees of freedom: median {dof.median:.3g} "
+        f"(90 % {dof.low:.3g}-{dof.high:.3g}) under a log-uniform prior over {low:g}-{high:g}{limited}."
+    )
 
 
 def scoped(effect, scope):

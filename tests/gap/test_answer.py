@@ -8,8 +8,11 @@ import pytest
 from scipy.stats import beta
 
 from lib.gap import answer as answer_module
-from lib.gap.answer import ModelSpace, error_model_log_z, model_space, outlier_log_z, outlier_share_nodes
-from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, magnitude_ranges
+from lib.gap import error_models
+from lib.gap.answer import ModelSpace, model_space
+from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, dof_prior_rows, magnitude_ranges
+from lib.gap.error_models import error_model_log_z, outlier_log_z, outlier_share_nodes
+from lib.gap.inference.evidence import dof_posterior
 from lib.gap.inference.fitting import fit
 from lib.gap.model.design import design_from_table
 from lib.gap.model.likelihood import Outliers
@@ -224,3 +227,92 @@ def test_the_nested_sampler_agrees_with_laplace_on_the_bayes_factors(
     else:
         assert (h["evidence_from"] == "sampler").all() and (delta.abs() > 0.3).any()
     assert h["probability"].sum() == pytest.approx(1.0)
+
+
+# The Student-t error model (PRIOR_ERROR_ALL asks for it).
+
+ONE = ("restitution_speed",)
+
+
+@pytest.fixture(scope="module")
+def table_one(accidents, vehicles):
+    d = design_from_table(accidents, vehicles)
+    return d, fit(d).params
+
+
+def test_the_degrees_of_freedom_integral_equals_a_finer_grid_and_its_nodes_split_the_posterior(table_one):
+    d, start = table_one
+    log_z, dof = dof_posterior(d, start)
+    fine_z, fine = dof_posterior(d, start, n_grid=65)
+    # Laplace's evidence wiggles by up to 0.5 nats between neighbouring degrees of freedom (its
+    # Newton stops within the quadrature's noise); the integral by 17 nodes is 0.023 from 65's.
+    assert fine_z == pytest.approx(log_z, abs=0.05)
+    assert fine.median == pytest.approx(dof.median, rel=0.1)  # 1.41 by 17 nodes, 1.32 by 65
+    assert dof.posterior.sum() == pytest.approx(1.0)
+    assert dof.low < dof.median < dof.high and dof.nodes[0] < dof.median < dof.nodes[-1]
+    # The baseline's evidence peaks where the posterior does, and the nodes lie where its mass is.
+    assert dof.low <= dof.nodes[0] and dof.nodes[-1] <= dof.high
+
+
+def test_a_concentrated_degrees_of_freedom_prior_gives_the_evidence_at_that_value(table_one):
+    d, start = table_one
+    spread, dof = error_models.student_log_z(d, start, ONE, prior=(10.0, 10.001))
+    fixed = error_model_log_z(d.with_t_errors(10.0), start, ONE)
+    assert dof.median == pytest.approx(10.0, rel=1e-3)
+    for key, value in fixed.items():
+        # The prior's width in log dof is 1e-4: the log-uniform average is the value at 10 to 1e-3.
+        assert spread[key] == pytest.approx(value, abs=1e-3)
+
+
+def test_a_space_with_student_t_errors_refuses_a_prior_on_a_model_it_did_not_compute(table_one):
+    d, start = table_one
+    space = model_space(d, start, menu=ONE, prior_error={"gauss": 0.5, "student": 0.5})
+    assert set(space.log_z) == {"gauss", "student"} and space.dof is not None
+    assert "dof" in space.answer() and space.hypotheses["probability"].sum() == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="did not compute"):
+        space.reweighted(prior_error={"outlier": 1.0})
+    # The degrees of freedom's prior moved above Table 1's posterior: its median follows the prior.
+    (row,) = dof_prior_rows(d, start, space, priors=((2.0, 100.0),))
+    assert row["change"] == "Student-t degrees of freedom over 2-100" and 2.0 <= row["dof_low"] < row["dof"]
+    assert row["dof"] > space.dof.median and 0.0 < row["probability"] <= 1.0
+    with pytest.raises(ValueError, match="0 < low < high"):
+        dof_posterior(d, start, prior=(0.0, 100.0))
+
+
+@pytest.mark.slow
+def test_student_t_errors_are_told_from_gaussian_ones(accidents, vehicles):
+    # 36-accident tables whose recorded distances carry Student-t errors of 3 degrees of freedom,
+    # and the same designs with Gaussian errors, seeds 1-3 (measured: Student-t 0.98, 0.42, 0.86 on
+    # the first; Gaussian 0.49-0.52 on the second, the Student-t model's extra parameter costing).
+    spaces = {}
+    for seed in (1, 2, 3):
+        for label, misspecify in (("heavy", "t_errors"), ("clean", "none")):
+            table = generate(accidents, vehicles, "none", seed=seed, misspecify=misspecify, n=36)[0]
+            d = design_from_table(table, vehicles)
+            prior = error_models.PRIOR_ERROR_ALL
+            spaces[label, seed] = model_space(d, fit(d).params, menu=ONE, prior_error=prior)
+    heavy = [spaces["heavy", s].error_model_probabilities() for s in (1, 2, 3)]
+    clean = [spaces["clean", s].error_model_probabilities() for s in (1, 2, 3)]
+    assert np.mean([p["student"] for p in heavy]) > 0.5 > np.mean([p["gauss"] for p in heavy])
+    assert all(max(p, key=p.get) == "gauss" for p in clean)
+    for seed in (1, 2, 3):  # the degrees of freedom's 90 % interval holds the truth; clean: far above
+        assert spaces["heavy", seed].dof.low <= 3.0 <= spaces["heavy", seed].dof.high
+        assert spaces["clean", seed].dof.median > spaces["heavy", seed].dof.median
+
+
+@pytest.mark.slow
+def test_the_nested_sampler_integrates_the_student_t_degrees_of_freedom(accidents, vehicles):
+    # The first 8 accidents of Table 1: the baseline's log Bayes factor for Student-t errors over
+    # Gaussian ones, by the sampler (the degrees of freedom sampled over their prior) and by Laplace
+    # (their importance quadrature). Measured: 65.7 +- 0.3 and 64.5 nats. Laplace is low by 1.2, more
+    # than the 0.3 the answer's sampler rule tolerates (one reason this model is not in the answer).
+    from lib.gap.inference.samplers import nested_log_z
+
+    d = design_from_table(accidents, vehicles).take(list(range(8)))
+    student, student_error = nested_log_z(d, "none", dof_prior=(1.0, 100.0), nlive=100, seed=0)
+    gauss, gauss_error = nested_log_z(d, "none", nlive=100, seed=1)
+    space = model_space(d, fit(d).params, menu=ONE, prior_error=error_models.PRIOR_ERROR_ALL)
+    laplace = space.log_z["student"][("none", "all")] - space.log_z["gauss"][("none", "all")]
+    sampled = student - gauss
+    assert sampled > 30.0  # heavy tails explain Table 1's worst accidents
+    assert abs(sampled - laplace) < 2.0 + 3 * math.hypot(student_error, gauss_error)

@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from lib.gap import closing, text
-from lib.gap.answer import ERROR_MODEL_WORDS
 from lib.gap.checks.anomalies import Anomaly
+from lib.gap.error_models import ERROR_MODEL_WORDS
 from lib.gap.inference.fitting import Fit
 from lib.gap.inference.null_tables import NullBank, Track
 from lib.gap.model.likelihood import Params

@@ -6,6 +6,8 @@ over the error models. Each change recomputes it:
 * the prior of ``none`` and the prior of the error models (each alone): the same evidences
   reweighted (no refit);
 * the outlier share's Beta prior: the outlier component's evidences at the new prior's nodes;
+* the Student-t degrees of freedom's prior range (when that model is in the space): its evidences
+  again;
 * ``sigma_d``'s range at its physical bounds (:data:`lib.ranges.PHYSICAL`) in place of the
   plausible range: every evidence again;
 * each effect's magnitude range halved and doubled (the end away from the null moved, within the
@@ -17,14 +19,18 @@ from __future__ import annotations
 
 import pandas as pd
 
-from lib.gap.answer import ERROR_MODEL_WORDS, model_space, outlier_log_z, outlier_share_nodes
+from lib.gap.answer import model_space
 from lib.gap.checks.location import EDGE_SHARE, range_end
+from lib.gap.error_models import ERROR_MODEL_WORDS, outlier_log_z, outlier_share_nodes, student_log_z
+from lib.gap.inference.evidence import N_DOF_NODES
 from lib.gap.inference.fitting import null_magnitude
 from lib.gap.model import effects
 from lib.parallel import run_parallel
 from lib.ranges import MAGNITUDES, PHYSICAL
 
 __all__ = [
+    "DOF_PRIORS",
+    "dof_prior_rows",
     "PRIORS_NONE",
     "SHARE_PRIORS",
     "answer_sensitivity",
@@ -38,6 +44,9 @@ PRIORS_NONE = (0.1, 0.5, 0.9)
 SHARE_PRIORS = ((1.0, 39.0), (1.0, 9.0))
 """Beta priors of the outlier share the answer is recomputed at (means 2.5 % and 10 %, beside the
 stated 5 %)."""
+DOF_PRIORS = ((0.5, 100.0), (2.0, 100.0))
+"""Log-uniform priors of the Student-t degrees of freedom the answer is recomputed at (tails
+heavier than Cauchy allowed; Cauchy-like tails excluded), beside the stated 1-100."""
 COLUMNS = ["change", "effect", "scope", "probability"]
 
 
@@ -74,6 +83,8 @@ def _again(space, design, start, menu=None, ranges=None):
         space.share_prior,
         len(space.share_nodes),
         ranges=ranges,
+        dof_prior=space.dof_prior,
+        n_dof_nodes=N_DOF_NODES if space.dof is None else len(space.dof.nodes),
     )
 
 
@@ -118,6 +129,8 @@ def answer_sensitivity(design, start, space, leave_out=True, n_jobs=1):
             nodes = outlier_share_nodes(prior, len(space.share_nodes))
             log_z = {**space.log_z, "outlier": outlier_log_z(design, start, space.menu, nodes)}
             row(f"outlier share prior Beta({prior[0]:g}, {prior[1]:g})", space.replaced(log_z, prior, nodes))
+    if "student" in space.log_z:
+        rows.extend(dof_prior_rows(design, start, space))
     physical = {"sigma_d": PHYSICAL["sigma_d"]}
     row(
         f"sigma_d over {physical['sigma_d'][0]:g}-{physical['sigma_d'][1]:g} m (physical)",
@@ -141,6 +154,25 @@ def answer_sensitivity(design, start, space, leave_out=True, n_jobs=1):
                 {"change": f"without case {int(case)}", "effect": effect, "scope": scope, "probability": p}
             )
     return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def dof_prior_rows(design, start, space, priors=DOF_PRIORS):
+    """The answer with the Student-t degrees of freedom's prior over each range of ``priors`` (the
+    Student-t evidences again, the others as they are): rows ``change, effect, scope, probability``
+    and the degrees of freedom's posterior median and 90 % interval (``dof``, ``dof_low``,
+    ``dof_high``)."""
+    out = []
+    for prior in priors:
+        again, dof = student_log_z(design, start, space.menu, prior, len(space.dof.nodes))
+        effect, scope, p = space.replaced(
+            {**space.log_z, "student": again}, dof_prior=prior, dof=dof
+        ).headline()
+        change = f"Student-t degrees of freedom over {prior[0]:g}-{prior[1]:g}"
+        out.append(
+            {"change": change, "effect": effect, "scope": scope, "probability": p, "dof": dof.median}
+            | {"dof_low": dof.low, "dof_high": dof.high}
+        )
+    return out
 
 
 def decisive_cases(table):

@@ -28,6 +28,7 @@ importance sampling (:func:`lib.gap.inference.samplers.importance_log_z`) where 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -38,6 +39,11 @@ from lib.gap.inference.laplace import Space, laplace_log_z
 from lib.ranges import MAGNITUDES
 
 __all__ = [
+    "N_DOF_GRID",
+    "N_DOF_NODES",
+    "T_DOF_PRIOR",
+    "DegreesOfFreedom",
+    "dof_posterior",
     "FALL_CHECK",
     "MAX_REFINE",
     "NEGLIGIBLE",
@@ -264,3 +270,82 @@ def menu_evidence(
             ranges=ranges,
         )
     return out
+
+
+T_DOF_PRIOR = (1.0, 100.0)
+"""The Student-t degrees of freedom's prior: log-uniform over this range (assumption: from Cauchy
+tails, where a gross recording error costs little, to errors all but Gaussian; scale-free because
+nothing fixes a scale for it)."""
+N_DOF_NODES = 3
+"""Equal-mass nodes of the baseline's posterior of the degrees of freedom where every hypothesis'
+Bayes factor is measured (each node a full set of evidences: the costliest error model)."""
+N_DOF_GRID = 17
+"""Degrees of freedom, evenly in their log over the prior's range, where the baseline's evidence is
+measured (:func:`dof_posterior`)."""
+
+
+@dataclass(frozen=True)
+class DegreesOfFreedom:
+    """What a table says of the Student-t degrees of freedom, under the baseline.
+
+    Attributes
+    ----------
+    grid, log_z : array
+        Degrees of freedom of the fine grid, and the baseline's log evidence at each. [-], [nats]
+    posterior : array
+        Their posterior (trapezoid in log dof, summing to 1).
+    nodes : tuple
+        The equal-mass nodes of that posterior the hypotheses' Bayes factors are averaged at.
+    median, low, high : float
+        The posterior's median and its 90 % interval.
+    """
+
+    grid: np.ndarray
+    log_z: np.ndarray
+    posterior: np.ndarray
+    nodes: tuple
+    median: float
+    low: float
+    high: float
+
+
+def dof_posterior(design, start, prior=T_DOF_PRIOR, n_nodes=N_DOF_NODES, ranges=None, n_grid=N_DOF_GRID):
+    """The baseline's posterior of the Student-t degrees of freedom on a fine grid in log dof.
+
+    The baseline's evidence is cheap (no magnitude), so it is measured at ``n_grid`` degrees of
+    freedom evenly in log dof (:data:`N_DOF_GRID`); the prior is log-uniform over ``prior``.
+
+    Returns
+    -------
+    log_z : float
+        The baseline's log evidence with the degrees of freedom integrated (trapezoid). [nats]
+    DegreesOfFreedom
+    """
+    low, high = prior
+    if not (0.0 < low < high and math.isfinite(high)):
+        raise ValueError(f"log-uniform prior of the degrees of freedom needs 0 < low < high, not {prior}")
+    s = np.linspace(math.log(low), math.log(high), n_grid)
+    log_z = np.array(
+        [menu_evidence(design.with_t_errors(math.exp(x)), start, (), ranges=ranges)["none"].log_z for x in s]
+    )
+    weights = np.full(s.size, s[1] - s[0])
+    weights[[0, -1]] *= 0.5
+    log_mass = log_z + np.log(weights)
+    total = float(logsumexp(log_mass) - math.log(s[-1] - s[0]))  # the prior density is 1 / span in s
+    posterior = np.exp(log_mass - logsumexp(log_mass))
+    cdf = np.concatenate(
+        [
+            [0.0],
+            np.cumsum(0.5 * (posterior[1:] + posterior[:-1]) / (1.0 - 0.5 * (posterior[0] + posterior[-1]))),
+        ]
+    )
+    cdf = cdf / cdf[-1]
+
+    def quantile(q):
+        return float(math.exp(np.interp(q, cdf, s)))
+
+    nodes = tuple(quantile((k + 0.5) / n_nodes) for k in range(n_nodes))
+    grid = np.exp(s)
+    return total, DegreesOfFreedom(
+        grid, log_z, posterior, nodes, quantile(0.5), quantile(0.05), quantile(0.95)
+    )

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.special import expit, logit
 
 from lib.gap.model import layout
-from lib.gap.model.likelihood import Params, loglik_kernel_call
+from lib.gap.model.likelihood import NodeRecord, Params, loglik_kernel_call
 from lib.gap.model.likelihood import mixture_terms as combine_mixture
 from lib.ranges import BASE, PLAUSIBLE, START
 
@@ -30,6 +30,7 @@ __all__ = [
     "Space",
     "acted_probability",
     "minus_hessian",
+    "node_records",
     "laplace_log_z",
     "log_logistic_density",
     "log_posterior_and_grad",
@@ -94,8 +95,12 @@ def log_logistic_density(u):
     return -np.logaddexp(0.0, u) - np.logaddexp(0.0, -u)
 
 
-def log_posterior_and_grad(space, design, effect, magnitude, u, cache):
-    """log p(data | theta(u), m) + log prior density of u, and its gradient in u."""
+def log_posterior_and_grad(space, design, effect, magnitude, u, cache, records=None):
+    """log p(data | theta(u), m) + log prior density of u, and its gradient in u.
+
+    ``records``: the quadrature nodes to keep and reuse (:func:`node_records`; a mixture's two
+    likelihoods have one each).
+    """
     s = expit(u)
     th = space.held.copy()
     th[space.index] = space.low + space.span * s
@@ -103,10 +108,13 @@ def log_posterior_and_grad(space, design, effect, magnitude, u, cache):
     mixed = space.fraction is not None and effect != "none"
     # A mixture keeps two mode caches, the effect's and the baseline's (rows of ``cache``).
     own = cache if cache.ndim == 1 else cache[0 if mixed else 1]
-    out = loglik_kernel_call(layout.EFFECT_CODES[effect], th, design, own, 1e-6, layout.GRAD_SHARED)
+    own_record, base_record = (None, None) if records is None else records
+    out = loglik_kernel_call(
+        layout.EFFECT_CODES[effect], th, design, own, 1e-6, layout.GRAD_SHARED, own_record
+    )
     values, grads = out[:, layout.G_VALUE], out[:, layout.G_GRAD :]
     if mixed:
-        values, grads = mixture_terms(space.fraction, th, design, values, grads, cache[1])
+        values, grads = mixture_terms(space.fraction, th, design, values, grads, cache[1], base_record)
     if space.outliers is None:
         total, summed = values.sum(), grads.sum(axis=0)
     else:
@@ -117,12 +125,12 @@ def log_posterior_and_grad(space, design, effect, magnitude, u, cache):
     return value, grad
 
 
-def mixture_terms(fraction, th, design, values, grads, cache):
+def mixture_terms(fraction, th, design, values, grads, cache, record=None):
     """Per accident, the effect with probability ``fraction`` and the baseline otherwise
     (:func:`lib.gap.model.likelihood.mixture_terms`; the baseline's mode cache is its own)."""
     base_th = th.copy()
     base_th[layout.P_MAGNITUDE] = 0.0
-    out0 = loglik_kernel_call(layout.EFFECT_NONE, base_th, design, cache, 1e-6, layout.GRAD_SHARED)
+    out0 = loglik_kernel_call(layout.EFFECT_NONE, base_th, design, cache, 1e-6, layout.GRAD_SHARED, record)
     total, grad, _ = combine_mixture(
         fraction, out0[:, layout.G_VALUE], out0[:, layout.G_GRAD :], values, grads
     )
@@ -142,21 +150,34 @@ def acted_probability(fraction, params, design):
     return np.exp(b - np.logaddexp(np.log1p(-fraction) + base, b))
 
 
+def node_records(space, design):
+    """Records of the quadrature nodes for one point's Hessian, where they need holding: under
+    Student-t errors (their nodes move in jumps with the parameters), else None."""
+    if design.t_dof <= 0.0:
+        return None
+    return NodeRecord(design), NodeRecord(design) if space.fraction is not None else None
+
+
 def minus_hessian(space, design, effect, magnitude, u, cache, grad=None, step=1e-5):
     """Minus the Hessian of :func:`log_posterior_and_grad` in u, by differences of its gradient.
 
-    Forward differences from ``grad`` (the gradient at ``u``) when given, else central.
+    Forward differences from ``grad`` (the gradient at ``u``) when given, else central. Where the
+    quadrature's nodes move in jumps with the parameters (Student-t errors), they are held where
+    ``u`` puts them (:func:`node_records`), and the gradient at ``u`` is taken again with them.
     """
     d = len(u)
     hess = np.empty((d, d))
+    records = node_records(space, design)
+    if records is not None:
+        grad = log_posterior_and_grad(space, design, effect, magnitude, u, cache, records)[1]
     for j in range(d):
         e = np.zeros(d)
         e[j] = step
-        up = log_posterior_and_grad(space, design, effect, magnitude, u + e, cache)[1]
+        up = log_posterior_and_grad(space, design, effect, magnitude, u + e, cache, records)[1]
         if grad is not None:
             hess[:, j] = (up - grad) / step
         else:
-            down = log_posterior_and_grad(space, design, effect, magnitude, u - e, cache)[1]
+            down = log_posterior_and_grad(space, design, effect, magnitude, u - e, cache, records)[1]
             hess[:, j] = (up - down) / (2 * step)
     return -0.5 * (hess + hess.T)
 

@@ -6,12 +6,13 @@ a check, not part of the diagnosis): ``tests/gap/inference/test_evidence.py`` an
 Laplace's Bayes factors and absolute log evidence beside it.
 
 :func:`nested_log_z` integrates any hypothesis of the model space (:mod:`lib.gap.answer`: an
-effect in every accident or in a share of them, with or without the outlier component and its
-share) by nested sampling (dynesty, Speagle 2020), over the unit cube of all its uniform and Beta
-priors at once: the share's and the magnitude's integrals are sampled, not interpolated, so a
-multimodal mixture is integrated as it is. Random slice sampling within multiple ellipsoids: uniform
-sampling in the ellipsoids (three times cheaper) warned on these posteriors that its bounds needed a
-very large enlargement, so the slower, robust sampler is used.
+effect in every accident or in a share of them, with Gaussian or Student-t errors (its degrees of
+freedom sampled) or the outlier component and its share) by nested sampling (dynesty, Speagle
+2020), over the unit cube of all its uniform and Beta priors at once: the share's and the
+magnitude's integrals are sampled, not interpolated, so a multimodal mixture is integrated as it
+is. Random slice sampling within multiple ellipsoids: uniform sampling in the ellipsoids (three
+times cheaper) warned on these posteriors that its bounds needed a very large enlargement, so the
+slower, robust sampler is used.
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ NESTED_DLOGZ = 0.05
 """The nested sampler stops when the live points could add less than this to log Z. [nats]"""
 
 
-def nested_log_z(design, effect, fraction=False, outliers=None, share_prior=None, nlive=NESTED_LIVE, seed=0):
+def nested_log_z(
+    design, effect, fraction=False, outliers=None, share_prior=None, nlive=NESTED_LIVE, seed=0, dof_prior=None
+):
     """log evidence of one hypothesis by nested sampling (dynesty), with its own error estimate.
 
     Parameters
@@ -53,6 +56,8 @@ def nested_log_z(design, effect, fraction=False, outliers=None, share_prior=None
         Beta(a, b) prior of the outlier share (with ``outliers``).
     nlive : int
     seed : int
+    dof_prior : tuple, optional
+        Student-t errors, their degrees of freedom log-uniform over this range (sampled too).
 
     Returns
     -------
@@ -67,7 +72,8 @@ def nested_log_z(design, effect, fraction=False, outliers=None, share_prior=None
     free_magnitude = effect != "none"
     low, high = MAGNITUDES[effect].realistic if free_magnitude else (0.0, 0.0)
     mixed = free_magnitude and fraction
-    ndim = k + int(free_magnitude) + int(mixed) + int(outliers is not None)
+    student = dof_prior is not None
+    ndim = k + int(free_magnitude) + int(mixed) + int(outliers is not None) + int(student)
     cache = np.full((2, design.n) if mixed else design.n, np.nan)
     tiny = 1e-12
 
@@ -83,9 +89,12 @@ def nested_log_z(design, effect, fraction=False, outliers=None, share_prior=None
             f, j = x[j], j + 1
         robust = None
         if outliers is not None:
-            robust = replace(outliers, share=float(beta.ppf(x[j], *share_prior)))
+            robust, j = replace(outliers, share=float(beta.ppf(x[j], *share_prior))), j + 1
+        errors = design
+        if student:
+            errors = design.with_t_errors(dof_prior[0] * (dof_prior[1] / dof_prior[0]) ** x[j])
         point = replace(space, outliers=robust, fraction=f)
-        value = log_posterior_and_grad(point, design, effect, magnitude, u, cache)[0]
+        value = log_posterior_and_grad(point, errors, effect, magnitude, u, cache)[0]
         out = value - float(np.sum(log_logistic_density(u)))  # the likelihood alone
         return out if np.isfinite(out) else -1e300
 

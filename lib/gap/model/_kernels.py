@@ -24,9 +24,56 @@ from lib.gap.model._integrand import (
     sigma_eff,
     speed_weights,
 )
-from lib.gap.model._nodes import N_NODES, accident_nodes
+from lib.gap.model._nodes import N_NODES, N_SLIDE, accident_nodes, store_node, unused_node
 
-__all__ = ["forward_kernel", "loglik_grad_kernel", "loglik_many_kernel", "node_kernel", "speed_kernel"]
+__all__ = [
+    "forward_kernel",
+    "keep_nodes",
+    "loglik_grad_kept_kernel",
+    "loglik_grad_kernel",
+    "loglik_many_kernel",
+    "node_kernel",
+    "node_width",
+    "reuse_nodes",
+    "speed_kernel",
+]
+
+
+@numba.njit(cache=True)
+def node_width(rows):
+    """Columns of the quadrature workspace these accidents need: the Gauss-Hermite rule's, or the
+    heavy-tail rule's where any has Student-t errors (a workspace wider than its use costs page
+    faults on every call)."""
+    for i in range(rows.shape[0]):
+        if rows[i, L.A_T_DOF] > 0.0:
+            return N_NODES
+    return N_SLIDE
+
+
+@numba.njit(cache=True)
+def keep_nodes(work, record, used):
+    """The nodes of ``work`` (z and the rule's log weight) into ``record`` (2, Q, G); returns ``used``."""
+    for k in range(work.shape[1]):
+        for j in range(used):
+            record[0, k, j] = work[L.W_Z, k, j]
+            record[1, k, j] = work[L.W_RULE, k, j]
+    return used
+
+
+@numba.njit(cache=True)
+def reuse_nodes(code, th, row, speeds, record, used, work, pcoll):
+    """:func:`lib.gap.model._nodes.accident_nodes` at the nodes ``record`` holds (z and the rule's
+    log weight, (2, Q, G)), the integrand evaluated afresh at ``th``; returns ``used``."""
+    log_median = math.log(median_of(th, row))
+    for k in range(speeds.size):
+        v = speeds[k]
+        pcoll[k] = collision_probability(point(code, th, row, v, 0.0)[0], log_median, th[L.P_TAU])
+        for j in range(used):
+            if math.isfinite(record[1, k, j]):
+                store_node(code, th, row, v, math.log(record[0, k, j]), record[1, k, j], work, k, j)
+            else:
+                unused_node(work, k, j)
+    return used
 
 
 @numba.njit(cache=True)
@@ -50,6 +97,94 @@ def node_kernel(code, th, rows, speeds, work, pcoll, mode_cache):
 
 
 @numba.njit(cache=True)
+def _accident_terms(code, th, th_h, row, speeds, weights, work, pcoll, ng, h_magnitude, grad_mode, out):
+    """One accident's log-likelihood and gradient into ``out`` (L.N_GRAD,), from its nodes in
+    ``work`` (the first ``ng`` columns) and its collision probabilities ``pcoll``."""
+    nq = speeds.size
+    tau = th[L.P_TAU]
+    se = sigma_eff(th[L.P_SIGMA])
+    dse = th[L.P_SIGMA] / se
+    with_grad = grad_mode != L.GRAD_NONE
+    magnitude_grad = grad_mode == L.GRAD_ALL and code != L.EFFECT_NONE
+    d1obs = row[L.A_D1]
+    d2obs = row[L.A_D2]
+    dof = row[L.A_T_DOF]
+    lb = row[L.A_T_LOG_BETA]
+    snowy = row[L.A_SURFACE] == 1.0
+    median = median_of(th, row)
+    log_median = math.log(median)
+    logw = work[L.W_LOGW]
+    top = -math.inf
+    for k in range(nq):
+        for j in range(ng):
+            top = max(top, logw[k, j])
+    g_med = 0.0
+    g_tau = 0.0
+    g_e0 = 0.0
+    g_sig = 0.0
+    g_mag = 0.0
+    total = 0.0
+    norm = 0.0
+    n_med = 0.0
+    n_tau = 0.0
+    n_mag = 0.0
+    for k in range(nq):
+        v = speeds[k]
+        # The collision probability and its derivatives.
+        mu_c = point(code, th, row, v, 0.0)[0]
+        if mu_c > 0.0:
+            norm += weights[k] * pcoll[k]
+        if mu_c > 0.0 and with_grad:
+            a = (math.log(mu_c) - log_median) / tau
+            phi = math.exp(-0.5 * a * a - LOG_SQRT_2PI)
+            n_med += weights[k] * (-phi / (tau * median))
+            n_tau += weights[k] * (-phi * a / tau)
+            if magnitude_grad:
+                mu_ch = point(code, th_h, row, v, 0.0)[0]
+                if mu_ch > 0.0:
+                    p_h = collision_probability(mu_ch, log_median, tau)
+                    n_mag += weights[k] * (p_h - pcoll[k]) / h_magnitude
+        if not math.isfinite(top):
+            continue
+        for j in range(ng):
+            lw = logw[k, j]
+            if not math.isfinite(lw):
+                continue
+            w = weights[k] * math.exp(lw - top)
+            total += w
+            if not with_grad:
+                continue
+            d1 = work[L.W_D1, k, j]
+            d2 = work[L.W_D2, k, j]
+            r = (math.log(work[L.W_MU, k, j]) - log_median) / tau
+            g_med += w * r / (tau * median)
+            g_tau += w * (r * r - 1.0) / tau
+            noise = obs_logp_dse(d1obs, d1, se, dof, lb) + obs_logp_dse(d2obs, d2, se, dof, lb)
+            g_sig += w * dse * noise
+            g_e0 += w * work[L.W_DE0, k, j]
+            if magnitude_grad:
+                lw_h = log_integrand(code, th_h, row, v, math.log(work[L.W_Z, k, j]))[0]
+                if math.isfinite(lw_h):
+                    g_mag += w * (lw_h - work[L.W_LI, k, j]) / h_magnitude
+    grad = out[L.G_GRAD :]
+    if total > 0.0 and norm > 0.0:
+        out[L.G_VALUE] = top + math.log(total) - math.log(norm)
+        if not with_grad:
+            return
+        gm = g_med / total - n_med / norm
+        grad[L.P_MU_ICY] = 0.0 if snowy else gm
+        grad[L.P_MU_SNOWY] = gm if snowy else 0.0
+        grad[L.P_TAU] = g_tau / total - n_tau / norm
+        grad[L.P_E0] = g_e0 / total
+        grad[L.P_SIGMA] = g_sig / total
+        grad[L.P_MAGNITUDE] = g_mag / total - n_mag / norm
+    else:
+        out[L.G_VALUE] = -math.inf
+        for c in range(L.N_PARAMS):
+            grad[c] = 0.0
+
+
+@numba.njit(cache=True)
 def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, grad_mode):
     """Per-accident log-likelihood and its gradient, in ``out`` (n, L.N_GRAD).
 
@@ -66,101 +201,42 @@ def loglik_grad_kernel(code, th, rows, speeds, mode_cache, out, h_magnitude, gra
     """
     nq = speeds.shape[1]
     weights = speed_weights(nq)
-    work = np.empty((L.N_WORK, nq, N_NODES))
+    work = np.empty((L.N_WORK, nq, node_width(rows)))
     pcoll = np.empty(nq)
-    tau = th[L.P_TAU]
-    se = sigma_eff(th[L.P_SIGMA])
-    dse = th[L.P_SIGMA] / se
     th_h = th.copy()  # the magnitude moved by h_magnitude
     th_h[L.P_MAGNITUDE] = th[L.P_MAGNITUDE] + h_magnitude
-    with_grad = grad_mode != L.GRAD_NONE
-    magnitude_grad = grad_mode == L.GRAD_ALL and code != L.EFFECT_NONE
     for i in range(speeds.shape[0]):
-        row = rows[i]
-        d1obs = row[L.A_D1]
-        d2obs = row[L.A_D2]
-        dof = row[L.A_T_DOF]
-        lb = row[L.A_T_LOG_BETA]
-        snowy = row[L.A_SURFACE] == 1.0
-        median = median_of(th, row)
-        log_median = math.log(median)
-        tc, st, ng = accident_nodes(code, th, row, speeds[i], mode_cache[i], work, pcoll)
+        tc, _, ng = accident_nodes(code, th, rows[i], speeds[i], mode_cache[i], work, pcoll)
         mode_cache[i] = tc
-        logw = work[L.W_LOGW]
-        top = -math.inf
-        for k in range(nq):
-            for j in range(ng):
-                top = max(top, logw[k, j])
-        g_med = 0.0
-        g_tau = 0.0
-        g_e0 = 0.0
-        g_sig = 0.0
-        g_mag = 0.0
-        total = 0.0
-        norm = 0.0
-        n_med = 0.0
-        n_tau = 0.0
-        n_mag = 0.0
-        for k in range(nq):
-            v = speeds[i, k]
-            # The collision probability and its derivatives.
-            mu_c = point(code, th, row, v, 0.0)[0]
-            if mu_c > 0.0:
-                norm += weights[k] * pcoll[k]
-            if mu_c > 0.0 and with_grad:
-                a = (math.log(mu_c) - log_median) / tau
-                phi = math.exp(-0.5 * a * a - LOG_SQRT_2PI)
-                n_med += weights[k] * (-phi / (tau * median))
-                n_tau += weights[k] * (-phi * a / tau)
-                if magnitude_grad:
-                    mu_ch = point(code, th_h, row, v, 0.0)[0]
-                    if mu_ch > 0.0:
-                        p_h = collision_probability(mu_ch, log_median, tau)
-                        n_mag += weights[k] * (p_h - pcoll[k]) / h_magnitude
-            if not math.isfinite(top):
-                continue
-            for j in range(ng):
-                lw = logw[k, j]
-                if not math.isfinite(lw):
-                    continue
-                w = weights[k] * math.exp(lw - top)
-                total += w
-                if not with_grad:
-                    continue
-                d1 = work[L.W_D1, k, j]
-                d2 = work[L.W_D2, k, j]
-                r = (math.log(work[L.W_MU, k, j]) - log_median) / tau
-                g_med += w * r / (tau * median)
-                g_tau += w * (r * r - 1.0) / tau
-                noise = obs_logp_dse(d1obs, d1, se, dof, lb) + obs_logp_dse(d2obs, d2, se, dof, lb)
-                g_sig += w * dse * noise
-                g_e0 += w * work[L.W_DE0, k, j]
-                if magnitude_grad:
-                    lw_h = log_integrand(code, th_h, row, v, math.log(work[L.W_Z, k, j]))[0]
-                    if math.isfinite(lw_h):
-                        g_mag += w * (lw_h - work[L.W_LI, k, j]) / h_magnitude
-        grad = out[i, L.G_GRAD :]
-        if total > 0.0 and norm > 0.0:
-            out[i, L.G_VALUE] = top + math.log(total) - math.log(norm)
-            if not with_grad:
-                continue
-            gm = g_med / total - n_med / norm
-            grad[L.P_MU_ICY] = 0.0 if snowy else gm
-            grad[L.P_MU_SNOWY] = gm if snowy else 0.0
-            grad[L.P_TAU] = g_tau / total - n_tau / norm
-            grad[L.P_E0] = g_e0 / total
-            grad[L.P_SIGMA] = g_sig / total
-            grad[L.P_MAGNITUDE] = g_mag / total - n_mag / norm
+        terms = (weights, work, pcoll, ng, h_magnitude, grad_mode, out[i])
+        _accident_terms(code, th, th_h, rows[i], speeds[i], *terms)
+
+
+@numba.njit(cache=True)
+def loglik_grad_kept_kernel(code, th, rows, speeds, out, h_magnitude, grad_mode, record, used, reuse):
+    """:func:`loglik_grad_kernel` with its nodes kept: placed where these parameters put them and
+    written to ``record`` (n, 2, Q, G: z and the rule's log weight) with their number of columns in
+    ``used`` (n,), or, with ``reuse``, those ``record`` holds (the integrand evaluated afresh)."""
+    nq = speeds.shape[1]
+    weights = speed_weights(nq)
+    work = np.empty((L.N_WORK, nq, node_width(rows)))
+    pcoll = np.empty(nq)
+    th_h = th.copy()
+    th_h[L.P_MAGNITUDE] = th[L.P_MAGNITUDE] + h_magnitude
+    for i in range(speeds.shape[0]):
+        if reuse:
+            ng = reuse_nodes(code, th, rows[i], speeds[i], record[i], used[i], work, pcoll)
         else:
-            out[i, L.G_VALUE] = -math.inf
-            for c in range(L.N_PARAMS):
-                grad[c] = 0.0
+            ng = accident_nodes(code, th, rows[i], speeds[i], math.nan, work, pcoll)[2]
+            used[i] = keep_nodes(work, record[i], ng)
+        terms = (weights, work, pcoll, ng, h_magnitude, grad_mode, out[i])
+        _accident_terms(code, th, th_h, rows[i], speeds[i], *terms)
 
 
 @numba.njit(cache=True)
 def speed_kernel(code, th, rows, grid, out):
     """log p(both distances | true speed), unnormalised, per accident and grid speed: ``out`` (n, grid)."""
-    work = np.empty((L.N_WORK, 1, N_NODES))
+    work = np.empty((L.N_WORK, 1, node_width(rows)))
     pcoll = np.empty(1)
     speed = np.empty(1)
     for i in range(rows.shape[0]):

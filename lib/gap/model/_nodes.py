@@ -34,6 +34,8 @@ __all__ = [
     "T_MAX",
     "T_MIN",
     "accident_nodes",
+    "store_node",
+    "unused_node",
 ]
 
 N_SLIDE = 16  # Gauss-Hermite nodes over t = log z
@@ -110,7 +112,7 @@ def _mode(code, th, row, speed, t_start):
 
 
 @numba.njit(cache=True)
-def _store_node(code, th, row, v, t, log_rule_weight, work, k, j):
+def store_node(code, th, row, v, t, log_rule_weight, work, k, j):
     """One node's integrand terms into ``work[:, k, j]``; ``log_rule_weight``: the rule's weight
     per unit of integrand (its log weight is the log integrand plus this)."""
     lw, d1, d2, vi, mu, de0 = log_integrand(code, th, row, v, t)
@@ -119,17 +121,19 @@ def _store_node(code, th, row, v, t, log_rule_weight, work, k, j):
     work[L.W_DE0, k, j] = de0
     work[L.W_Z, k, j] = math.exp(t)
     work[L.W_LOGW, k, j] = lw + log_rule_weight if math.isfinite(lw) else -math.inf
+    work[L.W_RULE, k, j] = log_rule_weight
     work[L.W_D1, k, j] = d1
     work[L.W_D2, k, j] = d2
     work[L.W_VI, k, j] = vi
 
 
 @numba.njit(cache=True)
-def _unused_node(work, k, j):
+def unused_node(work, k, j):
     """A node that carries no weight (the workspace is as wide as the widest rule); its distances
     are 0 so that weighted sums over the nodes stay finite."""
     work[L.W_LI, k, j] = -math.inf
     work[L.W_LOGW, k, j] = -math.inf
+    work[L.W_RULE, k, j] = -math.inf
     work[L.W_D1, k, j] = 0.0
     work[L.W_D2, k, j] = 0.0
 
@@ -250,7 +254,7 @@ def _sinh_rule(code, th, row, v, centre, scale, low, high, work, k, j, us):
             at_end = way * (u - u_end) >= 0.0
             if at_end:
                 u = u_end
-            _store_node(code, th, row, v, centre + scale * math.sinh(u), 0.0, work, k, j)
+            store_node(code, th, row, v, centre + scale * math.sinh(u), 0.0, work, k, j)
             us[j - start] = u
             lw = work[L.W_LI, k, j]
             j += 1
@@ -276,7 +280,9 @@ def _sinh_rule(code, th, row, v, centre, scale, low, high, work, k, j, us):
         lw = work[L.W_LI, k, col]
         width = left + right
         finite = math.isfinite(lw) and width > 0.0
-        work[L.W_LOGW, k, col] = lw + math.log(width * scale * math.cosh(u)) if finite else -math.inf
+        rule = math.log(width * scale * math.cosh(u)) if width > 0.0 else -math.inf
+        work[L.W_RULE, k, col] = rule
+        work[L.W_LOGW, k, col] = lw + rule if finite else -math.inf
     return j
 
 
@@ -341,7 +347,7 @@ def _heavy_nodes(code, th, row, speeds, work, pcoll):
             low = high
         used = max(used, j)
         for jj in range(j, work.shape[2]):
-            _unused_node(work, k, jj)
+            unused_node(work, k, jj)
     if count == 0:
         return 0.0, 1.0, used
     return centres[0], scales[0], used
@@ -349,20 +355,14 @@ def _heavy_nodes(code, th, row, speeds, work, pcoll):
 
 @numba.njit(cache=True)
 def accident_nodes(code, th, row, speeds, t_start, work, pcoll):
-    """One accident's quadrature nodes in ``work`` (``W_*``) and ``pcoll``; returns their centre, scale in t.
+    """One accident's quadrature nodes in ``work`` (``W_*``, with the log integrand and the friction
+    the gradient reuses; the rule's own weight under Student-t errors) and ``pcoll``; returns their
+    centre and scale in t, and the number of columns used (the callers read no further).
 
-    Beside the log weights it keeps, per node, the log integrand itself
-    (``L.W_LI``) and the friction (``L.W_MU``), which the gradient reuses.
-
-    Adaptive Gauss-Hermite quadrature in t = log z: nodes centred on the mode
-    of the integrand at the middle speed of the step and scaled by its
-    curvature, so that accidents the model fits badly (their mass far in the
-    tails) are integrated as accurately as the rest. Under Student-t errors
-    (``row[L.A_T_DOF] > 0``) the rule is :func:`_heavy_nodes`'.
-
-    Returns the centre and scale in t, and the number of the workspace's columns
-    used (it is as wide as the widest rule, :data:`N_NODES`): the callers read
-    no further.
+    Adaptive Gauss-Hermite quadrature in t = log z: nodes centred on the mode of the integrand at
+    the middle speed of the step and scaled by its curvature, so that accidents the model fits
+    badly (their mass far in the tails) are integrated as accurately as the rest. Under Student-t
+    errors (``row[L.A_T_DOF] > 0``) the rule is :func:`_heavy_nodes`'.
     """
     if row[L.A_T_DOF] > 0.0:
         return _heavy_nodes(code, th, row, speeds, work, pcoll)

@@ -6,6 +6,7 @@ as ``layout.A_*``). Plain integer constants, so that numba compiles them in as l
 """
 
 __all__ = [
+    "W_RULE",
     "A_BRAKING",
     "A_D1",
     "A_D2",
@@ -105,9 +106,10 @@ N_PARAMS = 6
 N_ROW = 12
 
 # Quadrature workspace of one accident: log weight, both distances, impact speed, z, the log
-# integrand itself, the friction and the integrand's slope in e0, at each (speed node, t node).
-W_LOGW, W_D1, W_D2, W_VI, W_Z, W_LI, W_MU, W_DE0 = range(8)
-N_WORK = 8
+# integrand itself, the friction, the integrand's slope in e0 and the rule's own log weight (the
+# log weight less the log integrand), at each (speed node, t node).
+W_LOGW, W_D1, W_D2, W_VI, W_Z, W_LI, W_MU, W_DE0, W_RULE = range(9)
+N_WORK = 9
 
 # Output of the likelihood kernel: the value, then the gradient in the P_* order.
 G_VALUE = 0

@@ -19,13 +19,14 @@ from lib.data import DISTANCE_STEP_M
 from lib.gap.model import _integrand as I
 from lib.gap.model import _kernels as K
 from lib.gap.model import effects, layout
-from lib.gap.model._nodes import N_NODES
+from lib.gap.model._nodes import N_NODES, N_SLIDE
 from lib.ranges import BASE
 from lib.units import kmh_to_mps, mps_to_kmh
 
 __all__ = [
     "OUTLIER_RANGE_M",
     "OUTLIER_SHARE",
+    "NodeRecord",
     "Outliers",
     "Params",
     "forward",
@@ -216,7 +217,7 @@ def node_terms(p, design, use1=True, use2=True):
     """Per accident and node: log weight (prior x used likelihoods) and both distances, each (n, Q, G)."""
     speeds = speed_nodes(design)
     n, nq = speeds.shape
-    work = np.empty((n, layout.N_WORK, nq, N_NODES))
+    work = np.empty((n, layout.N_WORK, nq, N_NODES if design.t_dof > 0.0 else N_SLIDE))
     pcoll = np.empty((n, nq))
     rows = design.rows(use1, use2)
     used = K.node_kernel(p.code, p.kernel_vector(), rows, speeds, work, pcoll, np.full(n, np.nan))
@@ -271,19 +272,46 @@ def _loglik(p, design, cache, grad_mode):
     )
 
 
-def loglik_kernel_call(code, th, design, cache, h_magnitude, grad_mode):
-    """The likelihood kernel on a design's packed rows and speed nodes: ``(n, N_GRAD)``."""
+class NodeRecord:
+    """The quadrature nodes of one likelihood call, kept to be reused
+    (:func:`lib.gap.model._kernels.loglik_grad_kept_kernel`).
+
+    Empty until the first call that is given it fills it; the calls after it reuse its nodes. A
+    Hessian by differences of gradients through one record differentiates one quadrature: under
+    Student-t errors the nodes move in jumps with the parameters (peaks found or lost), and a
+    jump of 1e-3 in a gradient over a step of 1e-5 is a curvature of 100.
+    """
+
+    def __init__(self, design):
+        self.record = np.zeros((design.n, 2, design.speed_nodes.shape[1], N_NODES))
+        self.used = np.zeros(design.n, dtype=np.int64)
+        self.filled = False
+
+
+def loglik_kernel_call(code, th, design, cache, h_magnitude, grad_mode, record=None):
+    """The likelihood kernel on a design's packed rows and speed nodes: ``(n, N_GRAD)``.
+
+    ``record`` (:class:`NodeRecord`): the nodes are kept there on the first call, reused after
+    (``cache`` is then not used).
+    """
     out = np.zeros((design.n, layout.N_GRAD))
-    K.loglik_grad_kernel(
+    if record is None:
+        cache = np.full(design.n, np.nan) if cache is None else cache
+        K.loglik_grad_kernel(code, th, design.packed, design.speed_nodes, cache, out, h_magnitude, grad_mode)
+        return out
+    K.loglik_grad_kept_kernel(
         code,
         th,
         design.packed,
         design.speed_nodes,
-        np.full(design.n, np.nan) if cache is None else cache,
         out,
         h_magnitude,
         grad_mode,
+        record.record,
+        record.used,
+        record.filled,
     )
+    record.filled = True
     return out
 
 
