@@ -93,3 +93,26 @@ def test_an_effect_that_does_not_act_leaves_each_accident_its_prior_share(null_d
     moved = Params(*[getattr(null_base.params, k) for k in BASE], effect="struck_rolling", magnitude=0.8)
     acted = acted_probability(0.3, moved, null_design)
     assert np.all((acted >= 0) & (acted <= 1)) and acted.mean() < 0.3  # a null table: the effect fits worse
+
+
+def test_under_student_t_errors_the_hessian_holds_the_quadrature_nodes(accidents, vehicles):
+    # Table 1 at 1.24 degrees of freedom: with the nodes free to move between the finite differences,
+    # the Hessian had a negative eigenvalue (floored) and the evidence came out 9.3 nats above its
+    # neighbours'; with the nodes held (node_records), it lies between them.
+    from lib.gap.inference.fitting import fit
+    from lib.gap.inference.laplace import Space, laplace_log_z, minus_hessian, node_records
+    from lib.gap.model.design import design_from_table
+
+    plain = design_from_table(accidents, vehicles)
+    start = fit(plain).params
+    log_z = {}
+    for dof in (1.155, 1.241, 1.334):
+        d = plain.with_t_errors(dof)
+        space = Space.of(d)
+        assert node_records(space, d) is not None and node_records(space, plain) is None
+        z, u, curvature, _ = laplace_log_z(space, d, "none", 0.0, space.to_u(start), np.full(d.n, np.nan))
+        log_z[dof] = z
+        assert np.linalg.eigvalsh(curvature).min() > 0.1
+        wide = minus_hessian(space, d, "none", 0.0, u, np.full(d.n, np.nan), step=1e-3)
+        np.testing.assert_allclose(np.linalg.eigvalsh(wide), np.linalg.eigvalsh(curvature), rtol=0.05)
+    assert abs(log_z[1.241] - 0.5 * (log_z[1.155] + log_z[1.334])) < 0.2
