@@ -37,6 +37,22 @@ def brute_loglik(p, design, n=6000):
     return np.array(out)
 
 
+def assert_gradient_equals_differences(p, design, rel):
+    """The analytic gradient of the summed log-likelihood against central differences, each parameter."""
+    _, g = loglik_and_grad(p, design)
+    x = p.vector()
+    for j in range(x.size):
+        h = 1e-6 * max(abs(x[j]), 0.05)
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        fd = (
+            loglik(Params.from_vector(up, p.effect), design).sum()
+            - loglik(Params.from_vector(down, p.effect), design).sum()
+        ) / (2 * h)
+        assert g[:, j].sum() == pytest.approx(fd, rel=rel, abs=0.05), j
+
+
 @pytest.mark.parametrize(
     "effect,magnitude", [("none", 0.0), ("struck_rolling", 0.4), ("restitution_speed", 0.15)]
 )
@@ -51,19 +67,7 @@ def test_quadrature_matches_a_fine_reference(accidents, vehicles, effect, magnit
 def test_analytic_gradient_equals_finite_differences(accidents, vehicles, effect):
     d = design_from_table(generate(accidents, vehicles, "none", seed=2)[0], vehicles)
     magnitude = 0.5 * sum(effects.get(effect).realistic) if effect != "none" else 0.0
-    p = Params(0.15, 0.24, 0.25, 0.15, 0.12, effect, magnitude)
-    _, g = loglik_and_grad(p, d)
-    x = p.vector()
-    for j in range(x.size):
-        h = 1e-6 * max(abs(x[j]), 0.05)
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        fd = (
-            loglik(Params.from_vector(up, effect), d).sum()
-            - loglik(Params.from_vector(down, effect), d).sum()
-        ) / (2 * h)
-        assert g[:, j].sum() == pytest.approx(fd, rel=2e-3, abs=0.05)
+    assert_gradient_equals_differences(Params(0.15, 0.24, 0.25, 0.15, 0.12, effect, magnitude), d, rel=2e-3)
 
 
 def test_a_friction_measurement_gradient_agrees_with_finite_differences(accidents, vehicles):
@@ -170,18 +174,7 @@ def test_student_t_gradient_equals_finite_differences(accidents, vehicles, table
         accidents = generate(accidents, vehicles, "none", seed=2)[0]
     d = design_from_table(accidents, vehicles).with_t_errors(3.0)
     p = Params(0.15, 0.24, 0.25, 0.15, 0.12, "struck_rolling", 0.4)
-    _, g = loglik_and_grad(p, d)
-    x = p.vector()
-    for j in range(x.size):
-        h = 1e-6 * max(abs(x[j]), 0.05)
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        fd = (
-            loglik(Params.from_vector(up, "struck_rolling"), d).sum()
-            - loglik(Params.from_vector(down, "struck_rolling"), d).sum()
-        ) / (2 * h)
-        assert g[:, j].sum() == pytest.approx(fd, rel=5e-3, abs=0.05)
+    assert_gradient_equals_differences(p, d, rel=5e-3)
 
 
 def test_student_t_finds_each_peak_of_a_two_peaked_integrand(accidents, vehicles):
