@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 KERNEL := winter-recon
 STAMP  := $(VENV)/.installed
 
-.PHONY: install report report-fast test test-fast lint unit unit-fast notebooks-check bench lab refresh clean
+.PHONY: install report report-fast campaign test test-fast lint unit unit-fast notebooks-check bench lab refresh clean
 
 install: $(STAMP)
 
@@ -24,6 +24,15 @@ report: install
 
 report-fast: install
 	$(BIN)/python -m lib report --fast
+
+# The full campaign, every scenario at the run counts of lib/targets.py, stored under reports/
+# (its runs as CSV, its summary as JSON). SCHEDULER=tcp://host:port runs it on a Dask cluster.
+SCHEDULER    ?=
+CAMPAIGN_DIR := reports/campaign
+campaign: install
+	mkdir -p $(CAMPAIGN_DIR)
+	$(BIN)/python -m lib campaign --json --force --out $(CAMPAIGN_DIR)/runs.csv $(if $(SCHEDULER),--scheduler $(SCHEDULER)) > $(CAMPAIGN_DIR)/summary.json.part
+	mv $(CAMPAIGN_DIR)/summary.json.part $(CAMPAIGN_DIR)/summary.json
 
 lint: install
 	$(BIN)/ruff check lib tests notebooks

@@ -15,6 +15,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
+import pandas as pd
+
 from lib.case import (
     BRAKED_WHEELS,
     BUT_FOR_FRICTION,
@@ -43,8 +45,10 @@ from lib.data import (
 from lib.gap import diagnose, effects
 from lib.gap.model.misspecify import MISSPECIFICATIONS
 from lib.gap.model.synth import generate, write_table
+from lib.gap.validation import contaminated, sbc, wrong_models
 from lib.gap.validation.campaign import run_campaign
 from lib.gap.validation.scoring import summarize
+from lib.targets import SBC_RUNS
 from lib.tarm import reconstruct
 from lib.traditional import traditional_table
 from lib.vehicle import vehicles_from_table
@@ -54,6 +58,10 @@ from lib.workbook.stress import KEYS as STRESS_KEYS
 from lib.workbook.stress import run_stress
 
 __all__ = ["build_parser", "main"]
+
+
+SCENARIOS = ("menu", "sbc", "contaminated", "wrong-models")
+"""The campaign's scenarios (``campaign --scenario``; ``all`` runs each in turn)."""
 
 
 def print_json(value):
@@ -158,24 +166,40 @@ def cmd_campaign(args):
     accidents, vehicles = _load(args, winter_only="the campaign")
     if args.out:
         refuse_overwrite([args.out], args.force)
-    results = run_campaign(
-        accidents,
-        vehicles,
-        n_runs=args.runs,
-        seed=args.seed,
-        n_boot=args.bootstrap,
-        n=args.n,
-        n_jobs=args.jobs,
-        scheduler=args.scheduler,
-    )
-    summary = summarize(results)
+    scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
+    common = {
+        "seed": args.seed,
+        "n_boot": args.bootstrap,
+        "n": args.n,
+        "n_jobs": args.jobs,
+        "scheduler": args.scheduler,
+    }
+    out, frames = {}, []
+    if "menu" in scenarios:
+        results = run_campaign(accidents, vehicles, n_runs=args.runs, **common)
+        summary = summarize(results)
+        out.update(metrics=summary["metrics"], confusion=summary["confusion"].to_dict())
+        out.update({key: summary[key] for key in ("log_skill", "brier_skill", "yardstick")})
+        frames.append(results.assign(scenario="menu"))
+    if "sbc" in scenarios:
+        runs = sbc.run_sbc(accidents, vehicles, n_runs=args.sbc_runs, **common)
+        out["sbc"] = sbc.summarize_sbc(runs)["uniformity_p"]
+        frames.append(runs.assign(scenario="sbc"))
+    if "contaminated" in scenarios:
+        runs = contaminated.run_contaminated(accidents, vehicles, **common)
+        bad = contaminated.summarize_contaminated(runs)
+        out["contaminated"] = {k: v for k, v in bad.items() if k != "per_error"}
+        frames.append(runs.assign(scenario="contaminated"))
+    if "wrong-models" in scenarios:
+        runs = wrong_models.run_misspecified(accidents, vehicles, **common)
+        out["wrong_models"] = records(wrong_models.summarize_misspecified(runs))
+        frames.append(runs.assign(scenario="wrong-models"))
     if args.out:
-        write_atomic(args.out, results.to_csv(index=False))
+        write_atomic(args.out, pd.concat(frames, ignore_index=True).to_csv(index=False))
     if args.json:
-        print_json({"metrics": summary["metrics"], "confusion": summary["confusion"].to_dict()})
+        print_json(out)
     else:
-        print(json.dumps(summary["metrics"], indent=1))
-        print(summary["confusion"].to_string())
+        print(json.dumps(jsonable(out), indent=1))
     return 0
 
 
@@ -499,7 +523,9 @@ def build_parser():
     p.set_defaults(func=cmd_synth)
 
     p = sub.add_parser("campaign", help="withheld-effect campaign (blind runs of the diagnosis)")
-    p.add_argument("--runs", type=int, default=200)
+    p.add_argument("--runs", type=int, default=200, help="blind runs of the menu scenario")
+    p.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
+    p.add_argument("--sbc-runs", type=int, default=SBC_RUNS, help="runs of simulation-based calibration")
     p.add_argument("--n", type=int, default=18)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--bootstrap", type=int, default=19)

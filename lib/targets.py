@@ -30,13 +30,13 @@ __all__ = [
 class Target:
     """One measured target.
 
-    ``op``: ``<=``, ``>=``, ``in`` (``bound`` a (low, high) pair) or ``about``
+    ``op``: ``<=``, ``>=``, ``>``, ``in`` (``bound`` a (low, high) pair) or ``about``
     (informational, never judged); ``check``: False for a bound reported as a
     robustness check only (printed in parentheses).
     """
 
     key: str
-    scope: str  # "campaign", "misspecified", "bench" or "case"
+    scope: str  # "campaign", "misspecified", "contaminated", "sbc", "bench" or "case"
     op: str
     bound: float | tuple
     issue: str
@@ -64,6 +64,8 @@ class Target:
             return bool(value <= self.bound)
         if self.op == ">=":
             return bool(value >= self.bound)
+        if self.op == ">":
+            return bool(value > self.bound)
         low, high = self.bound
         return bool(low <= value <= high)
 
@@ -79,8 +81,19 @@ TARGETS = {
         Target("interval_coverage_90_all_effect_runs", "campaign", "in", (0.86, 0.94), "4"),
         Target("credible_set_coverage", "campaign", "in", (0.86, 0.94), "11"),
         Target("expected_calibration_error", "campaign", "<=", 0.05, "11"),
-        Target("ratio_to_oracle_struck_rolling", "campaign", ">=", 0.90, "11"),
-        Target("ratio_to_oracle_restitution_speed", "campaign", ">=", 0.90, "11"),
+        # The yardstick at the workbook's own false-alarm rate (issue 20; issue 11 had compared the
+        # two at different rates: the semi-oracle's threshold set on other tables).
+        Target("equal_alarm_ratio_struck_rolling", "campaign", ">=", 0.90, "11, 20"),
+        Target("equal_alarm_ratio_restitution_speed", "campaign", ">=", 0.90, "11, 20"),
+        # Proper scores of the posterior over the models against the prior's (issue 20): the
+        # prior returned whatever the table scores 0, and a calibration error cannot tell it.
+        Target("log_skill", "campaign", ">", 0.0, "20"),
+        Target("brier_skill", "campaign", ">", 0.0, "20"),
+        # Simulation-based calibration (issue 20): no parameter's ranks far from uniform.
+        Target("sbc_min_uniformity_p", "sbc", ">", 0.01, "20", fmt=".2f"),
+        # One accident with a gross recording error in every table (issue 20).
+        Target("contaminated_false_alarm_rate", "contaminated", "<=", 0.10, "20"),
+        Target("contaminated_naming_drop", "contaminated", "<=", 0.10, "20"),
         Target("gap_after_true_over_floor", "campaign", "about", 1.0, "4"),
         Target("null_gap_over_floor", "campaign", "about", 1.0, "4"),
         # Under wrong nuisance models (issue 12): per misspecification, false alarms of the point
@@ -122,6 +135,12 @@ CAMPAIGN_LARGE_RUNS = 24
 MISSPECIFIED_NULL_RUNS = 12
 MISSPECIFIED_MENU_RUNS = 8
 """Null and menu-effect runs per wrong nuisance model (notebook 08's report run)."""
+SBC_RUNS = 60
+"""Runs of simulation-based calibration, every truth from the analysis' priors (notebook 08's report run)."""
+CONTAMINATED_NULL_RUNS = 8
+CONTAMINATED_MENU_RUNS = 10
+"""Null and menu-effect runs with one gross recording error, each paired with its clean twin (notebook 08's
+report run)."""
 ORACLE_TABLES = 100
 """Null tables the semi-oracle's threshold is set on (notebook 08's report run)."""
 

@@ -48,3 +48,19 @@ def test_data_reaches_the_notebooks_as_an_absolute_path(tmp_path):
     words = lab_command(tmp_path, None, "DATA=data/template.csv")
     assert words[0] == f"WINTER_RECON_DATA={ROOT / 'data' / 'template.csv'}"
     assert not any(w.startswith("WINTER_RECON_DATA") for w in lab_command(tmp_path, None))
+
+
+def test_make_campaign_stores_every_scenario_and_passes_the_scheduler_on():
+    def command(*args):
+        proc = subprocess.run(
+            ["make", "-n", "campaign", *args], cwd=ROOT, capture_output=True, text=True, timeout=60
+        )
+        assert proc.returncode == 0, proc.stderr
+        (line,) = [ln for ln in proc.stdout.splitlines() if "-m lib campaign" in ln]
+        return line.split()
+
+    words = command()
+    assert "--scenario" not in words and "--scheduler" not in words  # every scenario, local cores
+    assert words[words.index("--out") + 1] == "reports/campaign/runs.csv"
+    words = command("SCHEDULER=tcp://10.0.0.5:8786")
+    assert words[words.index("--scheduler") + 1] == "tcp://10.0.0.5:8786"

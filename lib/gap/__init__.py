@@ -97,6 +97,9 @@ Layout, in the order the method runs (each subpackage lists its modules):
   ``campaign``      the blind runs of the diagnosis on synthetic tables
   ``scoring``       the campaign scored against its withheld truths and the targets
   ``wrong_models``  the campaign under wrong nuisance models (friction patches, heavy-tailed errors, ...)
+  ``contaminated``  the campaign with one gross recording error in one accident of each table
+  ``skill``         proper scores against the prior's, and the yardstick at equal false alarms
+  ``sbc``           simulation-based calibration: every truth drawn from the analysis' priors
 
 Imports run one way: ``model`` <- ``inference`` <- ``checks``/``answer`` <- ``diagnosis`` <- ``validation``;
 rates and intervals come from :mod:`lib.stats`, below the whole package.
@@ -133,7 +136,7 @@ from lib.gap.model import effects, synth
 from lib.gap.model.design import Design, design_from_table
 from lib.gap.model.likelihood import Params, forward, loglik, loglik_and_grad, predict, speed_posterior
 from lib.gap.result import Diagnosis
-from lib.gap.validation import campaign, scoring, semi_oracle, wrong_models
+from lib.gap.validation import campaign, contaminated, sbc, scoring, semi_oracle, skill, wrong_models
 from lib.ranges import BASE, PHYSICAL, PLAUSIBLE, START
 
 __all__ = [
@@ -159,6 +162,7 @@ __all__ = [
     "breakdown",
     "campaign",
     "closing",
+    "contaminated",
     "crash_tests",
     "critical_value",
     "cross_validate",
@@ -190,11 +194,13 @@ __all__ = [
     "predict",
     "prior_shares",
     "profile_interval",
+    "sbc",
     "score_statistics",
     "scoring",
     "semi_oracle",
     "share_removed",
     "signatures",
+    "skill",
     "speed_posterior",
     "synth",
     "text",

@@ -33,9 +33,12 @@ from lib.data import DataError, default_mode, write_atomic
 from lib.targets import (
     CAMPAIGN_LARGE_RUNS,
     CAMPAIGN_RUNS,
+    CONTAMINATED_MENU_RUNS,
+    CONTAMINATED_NULL_RUNS,
     MISSPECIFIED_MENU_RUNS,
     MISSPECIFIED_NULL_RUNS,
     ORACLE_TABLES,
+    SBC_RUNS,
 )
 from lib.workbook.index_page import write_index
 from lib.workbook.words import plain
@@ -84,6 +87,9 @@ FULL_PARAMETERS = {
         "oracle_tables": ORACLE_TABLES,
         "mis_null": MISSPECIFIED_NULL_RUNS,
         "mis_menu": MISSPECIFIED_MENU_RUNS,
+        "n_sbc_runs": SBC_RUNS,
+        "contaminated_null": CONTAMINATED_NULL_RUNS,
+        "contaminated_menu": CONTAMINATED_MENU_RUNS,
     },
 }
 """Parameters of the full report where a notebook's stored (fast) set is smaller."""

@@ -98,16 +98,17 @@ def _recorded(distance):
     return np.maximum(np.round(distance / DISTANCE_STEP_M) * DISTANCE_STEP_M, 0.0)
 
 
-def leave_one_out_p_values(design, base, seed=0, draws=N_DRAWS, fold_params=()):
+def leave_one_out_p_values(design, base, seed=0, draws=N_DRAWS, fold_params=(), which=None):
     """:func:`predictive_p_values` with the baseline refitted without each accident in turn.
 
     ``fold_params`` (:attr:`lib.gap.inference.crossval.CrossValidation.fold_params` of the baseline) gives
     those refits when cross-validation already made them (leave-one-out folds from the same
-    start): they are not repeated.
+    start): they are not repeated. ``which`` (indices) limits the checks to those accidents; the
+    others are NaN.
     """
     known = {int(test[0]): params for test, params in fold_params if len(test) == 1}
-    out = np.empty(design.n)
-    for i in range(design.n):
+    out = np.full(design.n, np.nan)
+    for i in range(design.n) if which is None else which:
         params = known.get(i)
         if params is None:
             rest = design.take(np.setdiff1d(np.arange(design.n), [i]))

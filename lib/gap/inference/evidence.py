@@ -35,7 +35,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.special import logsumexp
 
-from lib.gap.inference.laplace import Space, laplace_log_z
+from lib.gap.inference.laplace import SharedPosterior, Space, laplace_log_z
 from lib.ranges import MAGNITUDES
 
 __all__ = [
@@ -78,6 +78,9 @@ class Evidence:
         Posterior density of the magnitude on ``grid`` (integrates to 1). [1/unit]
     nodes, node_log_z : array
         The quadrature's nodes and ``log Z(m)`` there.
+    shared : SharedPosterior, optional
+        The posterior of the shared parameters (Laplace's normals in logit coordinates, mixed
+        over the magnitude's nodes).
     """
 
     effect: str
@@ -87,6 +90,12 @@ class Evidence:
     density: np.ndarray
     nodes: np.ndarray
     node_log_z: np.ndarray
+    shared: object = None
+
+    def shared_cdf(self, name, value):
+        """Posterior probability that the shared parameter ``name`` is at most ``value`` (NaN if not
+        integrated over: held fixed, or a surface without accidents)."""
+        return math.nan if self.shared is None else self.shared.cdf(name, value)
 
     def cdf(self, magnitude):
         """Posterior probability that the magnitude is at most ``magnitude``."""
@@ -178,7 +187,8 @@ def effect_evidence(
     log_z0, u0, curv0, _ = baseline
     empty = np.zeros(0)
     if effect == "none":
-        return Evidence("none", log_z0, 0.0, empty, empty, empty, empty)
+        shared = SharedPosterior.of(space, [u0], [curv0], [0.0])
+        return Evidence("none", log_z0, 0.0, empty, empty, empty, empty, shared)
     low, high = ranges.get(effect, MAGNITUDES[effect].realistic)
     known = {}  # magnitude -> (log Z, mode, curvature, log det)
 
@@ -246,7 +256,12 @@ def effect_evidence(
     weights[[0, -1]] *= 0.5  # trapezoid for the prior mean over the range
     log_bf = float(logsumexp(log_on_grid, b=weights))
     density = np.exp(log_on_grid - log_bf) / (high - low)
-    return Evidence(effect, log_z0 + log_bf, log_bf, grid, density, xs, values)
+    # Each node's share of the magnitude's posterior: log Z there times its trapezoid width.
+    widths = np.diff(xs, prepend=xs[0]) / 2 + np.diff(xs, append=xs[-1]) / 2
+    with np.errstate(divide="ignore"):
+        log_weights = values + np.log(widths)
+    shared = SharedPosterior.of(space, [known[x][1] for x in xs], [known[x][2] for x in xs], log_weights)
+    return Evidence(effect, log_z0 + log_bf, log_bf, grid, density, xs, values, shared)
 
 
 def menu_evidence(

@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import expit, logit
+from scipy.special import expit, logit, ndtr
 
 from lib.gap.model import layout
 from lib.gap.model.likelihood import NodeRecord, Params, loglik_kernel_call
@@ -27,6 +27,7 @@ __all__ = [
     "REUSE_CURVATURE",
     "U_BOUND",
     "VALUE_NOISE",
+    "SharedPosterior",
     "Space",
     "acted_probability",
     "minus_hessian",
@@ -263,3 +264,40 @@ def laplace_log_z(space, design, effect, magnitude, u0, cache, curvature=None, m
         log_det = float(np.sum(np.log(positive_definite(measured)[1])))
     curvature = measured
     return value + 0.5 * d * math.log(2 * math.pi) - 0.5 * log_det, u, curvature, log_det
+
+
+@dataclass(frozen=True)
+class SharedPosterior:
+    """The shared parameters' posterior: a mixture of Laplace's normals in logit coordinates.
+
+    ``theta = low + span * expit(u)``; at each magnitude node ``k`` the posterior of ``u`` is
+    approximately normal with mean ``modes[k]`` and marginal sds ``scales[k]`` (from the inverse
+    curvature); ``weights[k]`` is that node's share of the magnitude's posterior (1 node for the
+    baseline).
+    """
+
+    names: tuple
+    low: np.ndarray
+    span: np.ndarray
+    modes: np.ndarray
+    scales: np.ndarray
+    weights: np.ndarray
+
+    @classmethod
+    def of(cls, space, modes, curvatures, log_weights):
+        if not space.names:
+            return None
+        scales = np.array([np.sqrt(np.diag(np.linalg.inv(positive_definite(c)[0]))) for c in curvatures])
+        w = np.exp(np.asarray(log_weights, float) - np.max(log_weights))
+        return cls(space.names, space.low, space.span, np.array(modes), scales, w / w.sum())
+
+    def cdf(self, name, value):
+        """Posterior probability that ``name`` is at most ``value`` (in its unit)."""
+        if name not in self.names:
+            return math.nan
+        j = self.names.index(name)
+        share = (value - self.low[j]) / self.span[j]
+        if share <= 0.0 or share >= 1.0:
+            return float(share >= 1.0)
+        z = (math.log(share / (1.0 - share)) - self.modes[:, j]) / self.scales[:, j]
+        return float(np.sum(self.weights * ndtr(z)))

@@ -23,6 +23,7 @@ __all__ = [
     "CREDIBLE_LEVEL",
     "ModelPosterior",
     "indistinguishable",
+    "log_posterior_from_log_bf",
     "model_posterior",
     "pick",
     "posterior_from_log_bf",
@@ -83,6 +84,11 @@ class ModelPosterior:
         values = [e.log_bf for k, e in self.evidences.items() if k != "none"]
         top = max(values)
         return float(top + math.log(sum(math.exp(v - top) for v in values)))
+
+    @property
+    def log_probabilities(self):
+        """``{model: log P(model | data)}`` [nats], finite where a probability underflows to 0."""
+        return log_posterior_from_log_bf(self.log_bf, self.prior)
 
     def ranked(self):
         """Models from the most probable down: ``[(model, probability), ...]``."""
@@ -162,6 +168,14 @@ def model_posterior(design, start, menu=None, prior_none=None, fixed=None, outli
     extra = {} if tolerance is None else {"tolerance": tolerance}
     ev = menu_evidence(design, start, menu, fixed, outliers=outliers, **extra)
     return ModelPosterior(posterior_from_log_bf({k: ev[k].log_bf for k in prior}, prior), prior, ev)
+
+
+def log_posterior_from_log_bf(log_bf, prior):
+    """log model probabilities from log Bayes factors against ``none`` and prior shares. [nats]"""
+    log_post = {k: math.log(prior[k]) + log_bf[k] for k in prior}
+    top = max(log_post.values())
+    log_total = top + math.log(sum(math.exp(v - top) for v in log_post.values()))
+    return {k: v - log_total for k, v in log_post.items()}
 
 
 def posterior_from_log_bf(log_bf, prior):

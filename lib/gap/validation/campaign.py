@@ -31,9 +31,20 @@ from lib.gap.model import effects
 from lib.gap.model.synth import Truth, table_from_truth
 from lib.gap.validation import semi_oracle
 from lib.parallel import run_parallel
-from lib.ranges import CAMPAIGN_DRAWS
+from lib.ranges import BASE, CAMPAIGN_DRAWS
 
-__all__ = ["BASE_RANGES", "MODELS", "RunSpec", "plan", "prior_none_of", "run_campaign", "run_one"]
+__all__ = [
+    "BASE_RANGES",
+    "MODELS",
+    "RunSpec",
+    "diagnose_row",
+    "plan",
+    "prior_none_of",
+    "run_campaign",
+    "run_one",
+    "run_rows",
+    "stratified_truths",
+]
 
 NULL_SHARE = 1 / 3
 OUTSIDE_SHARE = 0.08
@@ -96,6 +107,36 @@ def plan(n_runs=200, seed=0, n=18):
     return specs
 
 
+def stratified_truths(labels, rng, then=None, **fields):
+    """A truth per label: base parameters uniform over :data:`BASE_RANGES`, each effect's magnitudes
+    stratified over its realistic range (so that every magnitude is represented).
+
+    ``then(truth)``, if given, is applied to each truth as it is drawn (it may draw from ``rng``);
+    ``fields`` go to every :class:`lib.gap.model.synth.Truth`.
+    """
+    counts, truths = {}, []
+    for effect in labels:
+        k = counts.get(effect, 0)
+        counts[effect] = k + 1
+        magnitude = 0.0
+        if effect != "none":
+            low, high = effects.get(effect).realistic
+            magnitude = float(low + (high - low) * (k + rng.uniform()) / labels.count(effect))
+        base = {name: float(rng.uniform(*bounds)) for name, bounds in BASE_RANGES.items()}
+        truth = Truth(**base, effect=effect, magnitude=magnitude, **fields)
+        truths.append(truth if then is None else then(truth))
+    return truths
+
+
+def run_rows(function, items, prior_none, n_jobs=1, scheduler=None, progress=None):
+    """``function`` over ``items`` (local cores or a Dask cluster), as one frame whose ``attrs`` hold
+    the prior of ``none`` told to the diagnosis."""
+    rows = run_parallel(function, items, n_jobs=n_jobs, scheduler=scheduler, progress=progress)
+    out = pd.DataFrame(rows)
+    out.attrs["prior_none"] = prior_none
+    return out
+
+
 def prior_none_of(specs):
     """The prior of ``none`` a campaign implies: its share of null runs among the runs in the menu."""
     in_menu = [s for s in specs if s.effect == "none" or s.effect in effects.MENU]
@@ -113,6 +154,18 @@ def run_one(args):
     """
     spec, accidents, vehicles, n_boot, prior_none, oracle_threshold, robust = args
     table, _ = table_from_truth(accidents, vehicles, spec.truth, n=spec.n, seed=spec.seed)
+    return diagnose_row(spec, table, vehicles, n_boot, prior_none, oracle_threshold, robust)[0]
+
+
+def diagnose_row(spec, table, vehicles, n_boot, prior_none, oracle_threshold=None, robust=False):
+    """Diagnose ``table`` blind and score it against ``spec``'s withheld truth.
+
+    Returns
+    -------
+    row : dict
+        The run's row (:func:`run_campaign`'s columns).
+    diag : lib.gap.result.Diagnosis
+    """
     diag = diagnose(
         table,
         vehicles,
@@ -145,6 +198,7 @@ def run_one(args):
         "statistic": diag.calibration.statistic,
         "null_tables": int(diag.calibration.null_statistics.size),
         **{f"posterior_{k}": post.probabilities[k] for k in MODELS},
+        **{f"log_posterior_{k}": v for k, v in post.log_probabilities.items()},
         "credible_set": ",".join(credible),
         "set_size": len(credible),
         "set_mass": sum(post.probabilities[k] for k in credible),
@@ -172,6 +226,12 @@ def run_one(args):
                 "robust_truth_in_set": (spec.effect in robust_answer["credible_set"]) if in_menu else np.nan,
             }
         )
+    if in_menu:
+        # Scoring only: the truth's posterior rank of each shared parameter under the true hypothesis
+        # (simulation-based calibration, lib.gap.validation.sbc).
+        true_evidence = post.evidences[spec.effect]
+        truth = {**asdict(spec.truth), "sigma_d": spec.truth.sigma_d * spec.truth.noise_scale}
+        row.update({f"pit_{k}": true_evidence.shared_cdf(k, truth[k]) for k in BASE})
     if true_spec is not None:
         # Scoring only (the diagnosis was blind): the true effect's posterior magnitude, whether or not
         # it was named, and its out-of-sample gap when fitted.
@@ -193,12 +253,14 @@ def run_one(args):
             }
         )
     if oracle_threshold is None:
-        return row
+        return row, diag
     oracle = semi_oracle.semi_oracle(table, vehicles, spec.truth, prior_none=prior_none)
     row["oracle_diagnosed"] = semi_oracle.oracle_decision(oracle, oracle_threshold)
+    # What it would name at any threshold below its statistic (the yardstick at equal false alarms).
+    row["oracle_pick"] = semi_oracle.oracle_decision(oracle, -np.inf)
     row["oracle_statistic"] = oracle.statistic
     row["oracle_posterior_true"] = oracle.probabilities.get(spec.effect, np.nan)
-    return row
+    return row, diag
 
 
 def run_campaign(
@@ -246,10 +308,6 @@ def run_campaign(
     prior_none = prior_none_of(specs)
     threshold, _ = semi_oracle.calibrate(accidents, vehicles, oracle_tables, seed=seed, n=n, n_jobs=n_jobs)
     items = [(s, accidents, vehicles, n_boot, prior_none, threshold, False) for s in specs]
-    rows = run_parallel(
-        run_one, items, n_jobs=n_jobs, scheduler=scheduler, progress="campaign" if progress else None
-    )
-    out = pd.DataFrame(rows)
-    out.attrs["prior_none"] = prior_none
+    out = run_rows(run_one, items, prior_none, n_jobs, scheduler, "campaign" if progress else None)
     out.attrs["oracle_threshold"] = threshold
     return out

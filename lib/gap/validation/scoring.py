@@ -12,8 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from lib.gap.inference.posterior import prior_shares
 from lib.gap.model import effects
 from lib.gap.validation.campaign import MODELS
+from lib.gap.validation.contaminated import contaminated_sentence
+from lib.gap.validation.sbc import sbc_sentence
+from lib.gap.validation.skill import equal_alarm_yardstick, skill, skill_sentence, yardstick_sentence
 from lib.stats import expected_calibration_error, logistic_points, paired_ratio, rank_histogram, share, wilson
 from lib.targets import TARGETS as ALL_TARGETS
 from lib.targets import of_scope
@@ -38,8 +42,10 @@ def summarize(results):
         ``metrics`` (rates [-] with Wilson intervals), ``confusion`` (truth x outcome
         counts), ``per_effect`` (per menu effect: right rates, the credible set, the
         magnitudes' intervals, the ranks, the semi-oracle), ``reliability`` (the
-        binned posterior against the truth), ``pit`` (rank histograms per effect) and
-        ``results`` (the runs with outcomes).
+        binned posterior against the truth), ``pit`` (rank histograms per effect),
+        ``log_skill`` and ``brier_skill`` (against the prior's, :func:`lib.gap.validation.skill.skill`),
+        ``yardstick`` (the semi-oracle at the workbook's false-alarm rate,
+        :func:`lib.gap.validation.skill.equal_alarm_yardstick`) and ``results`` (the runs with outcomes).
     """
     r = results.copy()
     r["outcome"] = r["diagnosed"]  # the point answer: none or an effect
@@ -61,6 +67,13 @@ def summarize(results):
     probs = np.concatenate([in_menu[f"posterior_{k}"].to_numpy() for k in MODELS])
     hits = np.concatenate([(in_menu["true_effect"] == k).to_numpy() for k in MODELS])
     ece, reliability = expected_calibration_error(probs, hits)
+    # The prior's own calibration error on the same runs: what ignoring every table would score. The
+    # prior told to the diagnosis is the runs' share of null truths (campaign.prior_none_of).
+    prior_none = results.attrs.get("prior_none", float((in_menu["true_effect"] == "none").mean()))
+    shares = prior_shares(menu, prior_none)
+    ece_prior, _ = expected_calibration_error(
+        np.concatenate([np.full(len(in_menu), shares[k]) for k in MODELS]), hits
+    )
     strong_rows, effect_rows, pits = [], [], {}
     for eid in menu:
         part = eff[eff["true_effect"] == eid]
@@ -111,7 +124,7 @@ def summarize(results):
     metrics = {
         "runs": int(len(r)),
         "null_runs": int(len(null)),
-        "prior_none": results.attrs.get("prior_none", np.nan),
+        "prior_none": prior_none,
         "oracle_threshold": results.attrs.get("oracle_threshold", np.nan),
         "false_alarm_rate_null": float((null_normal["diagnosed"] != "none").mean())
         if len(null_normal)
@@ -140,6 +153,7 @@ def summarize(results):
         # models overshoots the level, and this is by how much.
         "credible_set_mass_mean": float(in_menu["set_mass"].mean()) if "set_mass" in in_menu else np.nan,
         "expected_calibration_error": ece,
+        "expected_calibration_error_prior": ece_prior,
         "interval_coverage_90_all_effect_runs": float(covered_all.mean()) if len(covered_all) else np.nan,
         "interval_coverage_all_interval_95": wilson(int(covered_all.sum()), len(covered_all)),
         "magnitude_bias_relative": float(
@@ -153,10 +167,17 @@ def summarize(results):
         "null_gap_over_floor": float(null_gap_ratio),
     }
     per_effect = pd.DataFrame(effect_rows)
+    yardstick = equal_alarm_yardstick(r)
+    scores = skill(results, prior_none)
     for eid in ("struck_rolling", "restitution_speed"):
         metrics[f"ratio_to_oracle_{eid}"] = float(per_effect.set_index("effect").loc[eid, "ratio_to_oracle"])
+        metrics[f"equal_alarm_ratio_{eid}"] = yardstick["per_effect"].get(eid, {}).get("ratio", np.nan)
+    metrics["log_skill"] = scores["log_skill"]["overall"]
+    metrics["brier_skill"] = scores["brier_skill"]["overall"]
     return {
         "metrics": metrics,
+        **scores,
+        "yardstick": yardstick,
         "confusion": confusion,
         "per_effect": per_effect,
         "reliability": pd.DataFrame(reliability),
@@ -184,6 +205,11 @@ def _judged(key, value, inside=True):
     return f"; {words}" if inside else f" ({words})"
 
 
+def _judged_apart(key, value):
+    """:func:`_judged` in a parenthesis of its own."""
+    return _judged(key, value, inside=False)
+
+
 def _range(values, fmt=".0%"):
     values = [v for v in values if np.isfinite(v)]
     if not values:
@@ -192,7 +218,9 @@ def _range(values, fmt=".0%"):
     return f"{low:{fmt}}" if low == high else f"{low:{fmt}}-{high:{fmt}}"
 
 
-def found_markdown(summary, wrong_table=None, large=None, seed=None, n_accidents=None):
+def found_markdown(
+    summary, wrong_table=None, large=None, seed=None, n_accidents=None, contaminated=None, sbc=None
+):
     """Notebook 08's closing section: what this campaign found, as Markdown bullets.
 
     Every number is this run's; a target is judged on the point estimate, with the interval beside it.
@@ -205,6 +233,10 @@ def found_markdown(summary, wrong_table=None, large=None, seed=None, n_accidents
         :func:`lib.gap.validation.wrong_models.summarize_misspecified`'s table.
     large : dict, optional
         :func:`summarize` of the runs on a larger design.
+    contaminated : dict, optional
+        :func:`lib.gap.validation.contaminated.summarize_contaminated`'s result.
+    sbc : tuple, optional
+        ``(summary, runs)``: :func:`lib.gap.validation.sbc.summarize_sbc`'s result and its run count.
     seed : int, optional
     n_accidents : int, optional
         Accidents in the design the runs copy.
@@ -234,6 +266,7 @@ def found_markdown(summary, wrong_table=None, large=None, seed=None, n_accidents
     ]
     clow, chigh = m["credible_set_coverage_interval_95"]
     coverage, ece = m["credible_set_coverage"], m["expected_calibration_error"]
+    bullets.append(skill_sentence(summary, _judged_apart))
     bullets.append(
         f"**Calibration:** the 90 % credible set held the truth in {coverage:.1%} of "
         f"{m['credible_set_runs']} runs (interval {clow:.1%}-{chigh:.1%}"
@@ -271,6 +304,7 @@ def found_markdown(summary, wrong_table=None, large=None, seed=None, n_accidents
         f"{m['phase_localisation']:.0%} of the runs that name an effect."
     )
     bullets.append(text)
+    bullets.append(yardstick_sentence(summary["yardstick"], _judged_apart))
     ilow, ihigh = m["interval_coverage_all_interval_95"]
     pit = per["pit_uniform_p"].dropna()
     bullets.append(
@@ -304,6 +338,10 @@ def found_markdown(summary, wrong_table=None, large=None, seed=None, n_accidents
             f"credible set covered the truth in {_range(wrong['coverage'])} of the runs."
         )
         bullets.append(text)
+    if sbc is not None:
+        bullets.append(sbc_sentence(*sbc, judged=_judged_apart))
+    if contaminated is not None:
+        bullets.append(contaminated_sentence(contaminated, _judged))
     outside = r[r["true_effect"].isin(list(effects.OUTSIDE_MENU))]
     if len(outside):
         parts = []

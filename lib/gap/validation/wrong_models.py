@@ -14,9 +14,7 @@ import pandas as pd
 
 from lib.gap.model import effects
 from lib.gap.model.misspecify import MISSPECIFICATIONS, at_edges
-from lib.gap.model.synth import Truth
-from lib.gap.validation.campaign import BASE_RANGES, RunSpec, prior_none_of, run_one
-from lib.parallel import run_parallel
+from lib.gap.validation.campaign import RunSpec, prior_none_of, run_one, run_rows, stratified_truths
 from lib.stats import share
 from lib.targets import TARGETS
 
@@ -48,25 +46,25 @@ def plan_misspecified(n_null=12, n_menu=8, seed=0, n=18, models=MODELS_TRIED):
     specs = []
     for model in models:
         labels = ["none"] * n_null + [menu[i % len(menu)] for i in range(n_menu)]
-        counts = {}
-        for effect in labels:
-            k = counts.get(effect, 0)
-            counts[effect] = k + 1
-            magnitude = 0.0
-            if effect != "none":
-                low, high = effects.get(effect).realistic
-                magnitude = float(low + (high - low) * (k + rng.uniform()) / labels.count(effect))
-            base = {name: float(rng.uniform(*bounds)) for name, bounds in BASE_RANGES.items()}
-            truth = Truth(**base, effect=effect, magnitude=magnitude, misspecify=model)
-            if model == "edges":
-                truth = at_edges(truth, rng)
+        edges = (lambda truth: at_edges(truth, rng)) if model == "edges" else None
+        for truth in stratified_truths(labels, rng, then=edges, misspecify=model):
             run = len(specs)
             specs.append(RunSpec(run, n, truth, int(seeds[run])))
     return specs
 
 
 def run_misspecified(
-    accidents, vehicles, n_null=12, n_menu=8, seed=0, n_boot=19, n=18, n_jobs=1, progress=True, robust=True
+    accidents,
+    vehicles,
+    n_null=12,
+    n_menu=8,
+    seed=0,
+    n_boot=19,
+    n=18,
+    n_jobs=1,
+    progress=True,
+    scheduler=None,
+    robust=True,
 ):
     """Run the campaign under each wrong model; one row per run (:func:`lib.gap.validation.campaign.run_one`).
 
@@ -75,10 +73,7 @@ def run_misspecified(
     specs = plan_misspecified(n_null, n_menu, seed, n)
     prior_none = prior_none_of(specs)
     items = [(s, accidents, vehicles, n_boot, prior_none, None, robust) for s in specs]
-    rows = run_parallel(run_one, items, n_jobs=n_jobs, progress="misspecified" if progress else None)
-    out = pd.DataFrame(rows)
-    out.attrs["prior_none"] = prior_none
-    return out
+    return run_rows(run_one, items, prior_none, n_jobs, scheduler, "misspecified" if progress else None)
 
 
 def summarize_misspecified(results):

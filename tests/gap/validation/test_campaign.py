@@ -30,6 +30,15 @@ def test_small_campaign_identical_serial_and_parallel(accidents, vehicles):
         accidents, vehicles, n_runs=3, seed=4, n_boot=19, n_jobs=2, progress=False
     )
     pd.testing.assert_frame_equal(serial, parallel)
+    # The scores' inputs: log posteriors that are the posteriors' logs, and the semi-oracle's pick.
+    for k in campaign.MODELS:
+        p, log_p = serial[f"posterior_{k}"], serial[f"log_posterior_{k}"]
+        assert np.all(np.isfinite(log_p)) and np.allclose(np.exp(log_p), p, rtol=1e-12, atol=0)
+    assert set(serial["oracle_pick"]) <= set(campaign.MODELS)
+    in_menu = serial[serial["in_menu"].astype(bool)]
+    for k in ("mu_icy", "tau", "e0", "sigma_d"):  # the SBC's ranks of the shared parameters
+        assert in_menu[f"pit_{k}"].between(0, 1).all()
+    assert all(serial["oracle_diagnosed"].isin(["none", *serial["oracle_pick"]]))
 
 
 @pytest.mark.slow
