@@ -79,8 +79,8 @@ class Evidence:
     nodes, node_log_z : array
         The quadrature's nodes and ``log Z(m)`` there.
     shared : SharedPosterior, optional
-        The posterior of the shared parameters (Laplace's normals in logit coordinates, mixed
-        over the magnitude's nodes).
+        The posterior of the shared parameters (Laplace's normals in logit coordinates at the
+        magnitude's nodes, importance-reweighted on first use).
     """
 
     effect: str
@@ -187,7 +187,7 @@ def effect_evidence(
     log_z0, u0, curv0, _ = baseline
     empty = np.zeros(0)
     if effect == "none":
-        shared = SharedPosterior.of(space, [u0], [curv0], [0.0])
+        shared = SharedPosterior.of(space, design, "none", [0.0], [u0], [curv0], [0.0])
         return Evidence("none", log_z0, 0.0, empty, empty, empty, empty, shared)
     low, high = ranges.get(effect, MAGNITUDES[effect].realistic)
     known = {}  # magnitude -> (log Z, mode, curvature, log det)
@@ -260,7 +260,8 @@ def effect_evidence(
     widths = np.diff(xs, prepend=xs[0]) / 2 + np.diff(xs, append=xs[-1]) / 2
     with np.errstate(divide="ignore"):
         log_weights = values + np.log(widths)
-    shared = SharedPosterior.of(space, [known[x][1] for x in xs], [known[x][2] for x in xs], log_weights)
+    modes, curvatures = [known[x][1] for x in xs], [known[x][2] for x in xs]
+    shared = SharedPosterior.of(space, design, effect, xs, modes, curvatures, log_weights)
     return Evidence(effect, log_z0 + log_bf, log_bf, grid, density, xs, values, shared)
 
 

@@ -12,11 +12,13 @@ magnitude is :mod:`lib.gap.inference.evidence`'s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.special import expit, logit, ndtr
+from scipy.special import expit, logit, logsumexp, ndtr
+from scipy.stats import multivariate_t
 
+from lib.gap.model import _kernels as K
 from lib.gap.model import layout
 from lib.gap.model.likelihood import NodeRecord, Params, loglik_kernel_call
 from lib.gap.model.likelihood import mixture_terms as combine_mixture
@@ -27,6 +29,9 @@ __all__ = [
     "REUSE_CURVATURE",
     "U_BOUND",
     "VALUE_NOISE",
+    "IMPORTANCE_DRAWS",
+    "IMPORTANCE_MIN",
+    "IMPORTANCE_NEGLIGIBLE",
     "SharedPosterior",
     "Space",
     "acted_probability",
@@ -34,6 +39,7 @@ __all__ = [
     "node_records",
     "laplace_log_z",
     "log_logistic_density",
+    "log_posterior_many",
     "log_posterior_and_grad",
     "mixture_terms",
     "positive_definite",
@@ -266,33 +272,66 @@ def laplace_log_z(space, design, effect, magnitude, u0, cache, curvature=None, m
     return value + 0.5 * d * math.log(2 * math.pi) - 0.5 * log_det, u, curvature, log_det
 
 
+IMPORTANCE_DRAWS = 2000
+"""Draws of the reweighted shared posterior (:class:`SharedPosterior`), over all its nodes."""
+IMPORTANCE_MIN = 100
+"""Least draws at a magnitude node; a node with less than IMPORTANCE_NEGLIGIBLE of the mass has none."""
+IMPORTANCE_NEGLIGIBLE = 1e-4
+
+
 @dataclass(frozen=True)
 class SharedPosterior:
-    """The shared parameters' posterior: a mixture of Laplace's normals in logit coordinates.
+    """The shared parameters' posterior: Laplace's normals in logit coordinates, reweighted.
 
-    ``theta = low + span * expit(u)``; at each magnitude node ``k`` the posterior of ``u`` is
-    approximately normal with mean ``modes[k]`` and marginal sds ``scales[k]`` (from the inverse
-    curvature); ``weights[k]`` is that node's share of the magnitude's posterior (1 node for the
-    baseline).
+    ``theta = low + span * expit(u)``. At magnitude node ``k`` Laplace gives a normal in ``u``
+    (``modes[k]``, ``covariances[k]``: the inverse curvature, no wider than the prior); ``weights[k]``
+    is the node's share of the magnitude's posterior (1 node for the baseline). The normals are
+    biased where the posterior is skewed in ``u`` (in simulation-based calibration the truth of
+    ``tau`` lay above their 90 % quantile in 38 % of 60 runs), so :meth:`cdf` reweights: at each
+    node, Student-t draws (4 dof, 1.5 times Laplace's scale) weighted by the exact posterior over
+    the proposal (self-normalised), made once with a fixed seed. :meth:`laplace_cdf`: the normals'.
     """
 
     names: tuple
     low: np.ndarray
     span: np.ndarray
     modes: np.ndarray
-    scales: np.ndarray
+    covariances: np.ndarray
     weights: np.ndarray
+    space: Space = field(repr=False, compare=False, default=None)
+    design: object = field(repr=False, compare=False, default=None)
+    effect: str = "none"
+    magnitudes: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    _draws: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
-    def of(cls, space, modes, curvatures, log_weights):
+    def of(cls, space, design, effect, magnitudes, modes, curvatures, log_weights):
+        """From Laplace at each magnitude node (``modes``, ``curvatures``) and the nodes' log
+        weights; None when no shared parameter is integrated."""
         if not space.names:
             return None
-        scales = np.array([np.sqrt(np.diag(np.linalg.inv(positive_definite(c)[0]))) for c in curvatures])
+        covariances = np.array([_covariance(c) for c in curvatures])
         w = np.exp(np.asarray(log_weights, float) - np.max(log_weights))
-        return cls(space.names, space.low, space.span, np.array(modes), scales, w / w.sum())
+        return cls(
+            space.names,
+            space.low,
+            space.span,
+            np.array(modes),
+            covariances,
+            w / w.sum(),
+            space,
+            design,
+            effect,
+            np.asarray(magnitudes, float),
+        )
 
-    def cdf(self, name, value):
-        """Posterior probability that ``name`` is at most ``value`` (in its unit)."""
+    @property
+    def scales(self):
+        """Laplace's marginal sds in logit coordinates, one row per node."""
+        return np.sqrt(np.diagonal(self.covariances, axis1=1, axis2=2))
+
+    def laplace_cdf(self, name, value):
+        """The normals' posterior probability that ``name`` is at most ``value`` (in its unit)."""
         if name not in self.names:
             return math.nan
         j = self.names.index(name)
@@ -301,3 +340,61 @@ class SharedPosterior:
             return float(share >= 1.0)
         z = (math.log(share / (1.0 - share)) - self.modes[:, j]) / self.scales[:, j]
         return float(np.sum(self.weights * ndtr(z)))
+
+    def cdf(self, name, value):
+        """Posterior probability that ``name`` is at most ``value`` (in its unit), reweighted."""
+        if name not in self.names:
+            return math.nan
+        j = self.names.index(name)
+        if not self.low[j] < value < self.low[j] + self.span[j]:
+            return float(value >= self.low[j] + self.span[j])
+        theta, w = self.reweighted()
+        return float(np.sum(w[theta[:, j] <= value]))
+
+    def effective_size(self, n=IMPORTANCE_DRAWS, seed=0):
+        """Kish's effective sample size of the reweighted draws (pooled over the nodes)."""
+        return float(1.0 / np.sum(self.reweighted(n, seed)[1] ** 2))
+
+    def reweighted(self, n=IMPORTANCE_DRAWS, seed=0):
+        """The draws ``theta`` (m, parameters) [their units] and their normalised weights (m,)."""
+        if (n, seed) not in self._draws:
+            self._draws[(n, seed)] = self._reweight(n, seed)
+        return self._draws[(n, seed)]
+
+    def _reweight(self, n, seed):
+        rng = np.random.default_rng(seed)
+        keep = np.flatnonzero(self.weights >= IMPORTANCE_NEGLIGIBLE)
+        mass = self.weights[keep] / self.weights[keep].sum()
+        thetas, weights = [], []
+        for k, share in zip(keep, mass, strict=True):
+            size = max(IMPORTANCE_MIN, int(math.ceil(n * share)))
+            proposal = multivariate_t(loc=self.modes[k], shape=1.5**2 * self.covariances[k], df=4)
+            u = proposal.rvs(size=size, random_state=rng).reshape(size, len(self.names))
+            log_w = log_posterior_many(self.space, self.design, self.effect, self.magnitudes[k], u)
+            log_w = np.where(np.isfinite(log_w), log_w - proposal.logpdf(u), -np.inf)
+            thetas.append(self.low + self.span * expit(u))
+            weights.append(share * np.exp(log_w - logsumexp(log_w)))
+        w = np.concatenate(weights)
+        return np.vstack(thetas), w / w.sum()
+
+
+def _covariance(curvature):
+    """The inverse curvature, capped at the logistic prior's variance (pi^2 / 3) along a direction
+    where the posterior is flat or not log-concave: a proper normal, no wider than the prior."""
+    w, v = np.linalg.eigh(0.5 * (curvature + curvature.T))
+    cov = (v / np.maximum(w, 3.0 / math.pi**2)) @ v.T
+    return 0.5 * (cov + cov.T)
+
+
+def log_posterior_many(space, design, effect, magnitude, u):
+    """:func:`log_posterior_and_grad`'s value at many points ``u`` (m, parameters), without the
+    gradient: one parallel kernel call for the plain likelihood, point by point otherwise."""
+    if space.outliers is not None or (space.fraction is not None and effect != "none"):
+        cache = np.full(design.n if space.fraction is None else (2, design.n), np.nan)
+        return np.array([log_posterior_and_grad(space, design, effect, magnitude, x, cache)[0] for x in u])
+    ths = np.tile(space.held, (u.shape[0], 1))
+    ths[:, space.index] = space.low + space.span * expit(u)
+    ths[:, layout.P_MAGNITUDE] = magnitude if effect != "none" else 0.0
+    out = np.empty(u.shape[0])
+    K.loglik_many_kernel(layout.EFFECT_CODES[effect], ths, design.rows(), design.speed_nodes, out)
+    return out + np.sum(log_logistic_density(u), axis=1)

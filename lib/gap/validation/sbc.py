@@ -13,8 +13,11 @@ says. The generator is richer than the diagnosis' model (the full two-wheel simu
 distances measured with noise), so a departure measures the approximations and that difference
 together.
 
-The posterior of the shared parameters is Laplace's, in logit coordinates, mixed over the
-magnitude's nodes (:class:`lib.gap.inference.evidence.SharedPosterior`).
+The posterior of the shared parameters is Laplace's normals in logit coordinates at the
+magnitude's nodes, importance-reweighted by the exact posterior
+(:class:`lib.gap.inference.laplace.SharedPosterior`): on 60 runs the normals alone gave rank
+uniformity p of 3e-9 for ``tau`` and 7e-6 for ``sigma_d`` (skewed posteriors, their medians above
+the modes), the reweighted ones 0.74 and 0.18.
 """
 
 from __future__ import annotations

@@ -7,11 +7,18 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.special import expit, ndtr
+from scipy.special import expit, logsumexp, ndtr
+from scipy.stats import multivariate_t
 
 from lib.gap.inference.evidence import effect_evidence
 from lib.gap.inference.fitting import fit
-from lib.gap.inference.laplace import SharedPosterior
+from lib.gap.inference.laplace import (
+    IMPORTANCE_DRAWS,
+    SharedPosterior,
+    Space,
+    log_posterior_and_grad,
+    log_posterior_many,
+)
 from lib.gap.model import effects
 from lib.gap.model.design import design_from_table
 from lib.gap.validation import sbc
@@ -36,7 +43,7 @@ def test_every_truth_is_drawn_from_the_analysis_priors():
 
 def one_node(mode, scale, low=0.0, span=1.0):
     return SharedPosterior(
-        ("x",), np.array([low]), np.array([span]), np.array([[mode]]), np.array([[scale]]), np.ones(1)
+        ("x",), np.array([low]), np.array([span]), np.array([[mode]]), np.array([[[scale**2]]]), np.ones(1)
     )
 
 
@@ -46,10 +53,11 @@ def test_one_laplace_normal_in_logit_coordinates_gives_the_normal_cdf_of_the_log
     post = one_node(mode, scale, low=0.1, span=0.4)
     value = 0.1 + 0.4 * share
     expected = ndtr((math.log(share / (1 - share)) - mode) / scale)
-    assert post.cdf("x", value) == pytest.approx(expected, abs=1e-12)
-    assert post.cdf("x", 0.1) == 0.0 and post.cdf("x", 0.5) == 1.0 and post.cdf("x", -3.0) == 0.0
-    assert post.cdf("x", 0.1 + 0.4 * expit(mode)) == pytest.approx(0.5, abs=1e-12)  # the mode is the median
-    assert math.isnan(post.cdf("y", value))
+    assert post.laplace_cdf("x", value) == pytest.approx(expected, abs=1e-12)
+    assert post.laplace_cdf("x", 0.1) == 0.0 and post.laplace_cdf("x", 0.5) == 1.0
+    assert post.laplace_cdf("x", -3.0) == 0.0
+    assert post.laplace_cdf("x", 0.1 + 0.4 * expit(mode)) == pytest.approx(0.5, abs=1e-12)  # mode = median
+    assert math.isnan(post.laplace_cdf("y", value)) and math.isnan(post.cdf("y", value))
 
 
 def test_a_mixture_over_nodes_weighs_each_nodes_normal():
@@ -58,14 +66,70 @@ def test_a_mixture_over_nodes_weighs_each_nodes_normal():
         np.zeros(1),
         np.ones(1),
         np.array([[-1.0], [2.0]]),
-        np.array([[0.5], [1.0]]),
+        np.array([[[0.25]], [[1.0]]]),
         np.array([0.25, 0.75]),
     )
     value = float(expit(0.3))
     expected = 0.25 * ndtr((0.3 + 1.0) / 0.5) + 0.75 * ndtr((0.3 - 2.0) / 1.0)
-    assert post.cdf("x", value) == pytest.approx(expected, abs=1e-12)
+    assert post.laplace_cdf("x", value) == pytest.approx(expected, abs=1e-12)
     grid = np.linspace(0.001, 0.999, 200)
-    assert np.all(np.diff([post.cdf("x", v) for v in grid]) >= 0)
+    assert np.all(np.diff([post.laplace_cdf("x", v) for v in grid]) >= 0)
+
+
+def test_a_flat_or_curving_down_direction_gets_the_priors_variance_not_an_infinite_one(accidents, vehicles):
+    space = Space.of(design_from_table(accidents, vehicles))
+    d = len(space.names)
+    rotation = np.linalg.qr(np.random.default_rng(2).normal(size=(d, d)))[0]
+    curvature = rotation @ np.diag([4.0, -1.0, 0.0, 1e-9, 2.0][:d]) @ rotation.T
+    post = SharedPosterior.of(space, None, "none", [0.0], [np.zeros(d)], [curvature], [0.0])
+    cov = post.covariances[0]
+    assert np.allclose(cov, cov.T, atol=1e-15)
+    expected = np.sort([0.25, math.pi**2 / 3, math.pi**2 / 3, math.pi**2 / 3, 0.5][:d])
+    assert np.linalg.eigvalsh(cov) == pytest.approx(expected, rel=1e-9)
+
+
+def test_the_reweighted_posterior_agrees_with_a_wide_independent_importance_sample_on_table_1(
+    accidents, vehicles
+):
+    """The reweighted marginal against a reference drawn from another proposal (Student-t with 2
+    degrees of freedom and 3 times Laplace's scale): the CDF at the reference's quartiles within 4
+    standard errors of the two samples (from their effective sizes), at the default draws and at
+    ten times them. On Table 1 the reweighted medians are those of the nested sampler (mu_icy 0.239,
+    tau 0.375, against Laplace's 0.214 and 0.324)."""
+    design = design_from_table(accidents, vehicles)
+    base = fit(design)
+    post = effect_evidence(design, "none", base.params).shared
+    theta, w = post.reweighted()
+    assert w.sum() == pytest.approx(1.0, abs=1e-12) and np.all(w >= 0) and post.effective_size() > 200
+    rng = np.random.default_rng(11)
+    proposal = multivariate_t(loc=post.modes[0], shape=9.0 * post.covariances[0], df=2)
+    u = proposal.rvs(size=20000, random_state=rng)
+    log_w = log_posterior_many(post.space, design, "none", 0.0, u) - proposal.logpdf(u)
+    ref_w = np.exp(log_w - logsumexp(log_w))
+    ref_theta = post.low + post.span * expit(u)
+    ref_ess = 1.0 / np.sum(ref_w**2)
+    assert ref_ess > 1000
+    for n in (sbc_draws := IMPORTANCE_DRAWS, 10 * sbc_draws):
+        theta, w = post.reweighted(n)
+        ess = post.effective_size(n)
+        for j in range(len(post.names)):
+            order = np.argsort(ref_theta[:, j])
+            for q in (0.25, 0.5, 0.75):
+                value = ref_theta[order, j][np.searchsorted(np.cumsum(ref_w[order]), q)]
+                tolerance = 4 * math.sqrt(q * (1 - q) * (1 / ess + 1 / ref_ess))
+                assert np.sum(w[theta[:, j] <= value]) == pytest.approx(q, abs=tolerance), (n, j, q)
+    again = effect_evidence(design, "none", base.params).shared
+    assert again.cdf("tau", 0.3) == post.cdf("tau", 0.3)  # the draws' seed is fixed
+
+
+def test_log_posterior_many_equals_the_point_by_point_value(accidents, vehicles):
+    design = design_from_table(accidents, vehicles)
+    space = Space.of(design)
+    u = np.random.default_rng(3).normal(size=(5, len(space.names)))
+    cache = np.full(design.n, np.nan)
+    for effect, m in (("none", 0.0), ("struck_rolling", 0.5)):
+        each = [log_posterior_and_grad(space, design, effect, m, x, cache)[0] for x in u]
+        assert log_posterior_many(space, design, effect, m, u) == pytest.approx(each, abs=1e-6)
 
 
 def test_the_evidence_carries_the_shared_posterior_of_table_1(accidents, vehicles):
