@@ -20,6 +20,7 @@ from lib.gap.text import (
     range_edges,
     robust_sentence,
     scoped,
+    unseen_words,
     without_sentence,
 )
 
@@ -145,17 +146,11 @@ def found_markdown(
     check = ""
     if importance_log_bf and top in importance_log_bf:
         check = f"; importance sampling {importance_log_bf[top]:.2f}"
-    unseen = chk.unseen()
     bullets.append(
         f"**Graded answer** (plain likelihood): posterior {p_top:.3f} for {top}"
         + (f" (log Bayes factor {post.log_bf[top]:.2f}{check})" if top != "none" else "")
         + f"; the {100 * diag.credible_level:.0f} % credible set: {', '.join(diag.credible_set())}. "
-        + (
-            f"The design cannot see {', '.join(unseen)} (named in less than half the tables at the top of "
-            "their ranges). "
-            if unseen
-            else ""
-        )
+        + (f"The design cannot see {unseen_words(chk)}. " if chk.unseen() else "")
         + f"The gap is {gap.before_m:.2f} m out of sample against a noise floor of "
         f"{gap.baseline_floor_m:.2f} m"
         + (

@@ -19,6 +19,7 @@ from lib.gap import text
 from lib.gap.answer import model_space, sampler_check
 from lib.gap.checks.anomalies import as_json
 from lib.gap.checks.crash_tests import external_check_records
+from lib.gap.checks.power import POWER_KEYS
 from lib.gap.checks.sensitivity import answer_sensitivity, decisive_cases, prior_limited
 from lib.gap.checks.verdict import MISFIT_VERDICTS
 from lib.gap.inference.crossval import share_removed
@@ -40,7 +41,7 @@ __all__ = [
 ]
 
 UNSEEN_POWER = 0.5
-"""An effect the design names less often than this at the top of its range is one it cannot see."""
+"""An effect named at the top of its range less often than this (the whole 95 % interval) is unseen."""
 
 
 @dataclass(frozen=True)
@@ -191,10 +192,8 @@ class Checks:
     probes: pd.DataFrame | None = field(default=None, repr=False)
 
     def unseen(self):
-        """Effects the design names less than half the time at the top of their ranges (power)."""
-        if not self.power:
-            return []
-        return [k for k, v in self.power.items() if v["at_top"] < UNSEEN_POWER]
+        """Effects the design cannot see: the Wilson interval of the share named at the top below 1/2."""
+        return [k for k, v in (self.power or {}).items() if v["at_top_interval"][1] < UNSEEN_POWER]
 
 
 VERDICT_KEYS = (
@@ -350,7 +349,7 @@ class Diagnosis:
             "power": None
             if chk.power is None
             else {
-                k: {key: v[key] for key in ("at_top", "magnitude_50", "magnitude_90", "accidents_for_90")}
+                k: {key: v[key] for key in POWER_KEYS} | {"at_top_interval": list(v["at_top_interval"])}
                 for k, v in chk.power.items()
             },
             "misfit": {

@@ -31,6 +31,7 @@ __all__ = [
     "robust_sentence",
     "scoped",
     "summary",
+    "unseen_words",
     "without_sentence",
 ]
 
@@ -68,12 +69,8 @@ def summary(diag):
         if nm.indistinguishable_from:
             text += f", hardly distinguishable from {', '.join(nm.indistinguishable_from)}"
     text += f". {100 * diag.credible_level:.0f} % credible set: {', '.join(diag.credible_set())}."
-    unseen = chk.unseen()
-    if unseen:
-        text += (
-            f" This design cannot see {', '.join(unseen)} (named less than half the time at the top "
-            "of their realistic ranges): their posterior stays near their prior share."
-        )
+    if chk.unseen():
+        text += f" This design cannot see {unseen_words(chk)}."
     flagged = [a for a in chk.anomalies or () if a.anomalous]
     if flagged:
         outside = [a.case for a in flagged if not a.within_physical]
@@ -380,3 +377,20 @@ def found_sentences(diag, without=None):
     if edges:
         sentences.append(f"At a range's edge: {'; '.join(edges)}.")
     return [s for s in sentences if s]
+
+
+def unseen_words(chk):
+    """The effects the design cannot see, each with the tables at the top of its range that named it
+    and that share's interval (:meth:`lib.gap.result.Checks.unseen`); empty when there are none."""
+    parts = []
+    for k in chk.unseen():
+        p = chk.power[k]
+        low, high = p["at_top_interval"]
+        named = round(p["at_top"] * p["tables_at_top"])
+        parts.append(f"{k} ({named} of {p['tables_at_top']}, 95 % interval {low:.0%}-{high:.0%})")
+    if not parts:
+        return ""
+    return (
+        f"{', '.join(parts)}: the synthetic tables at the top of each range that named it, the whole "
+        "interval below one half"
+    )

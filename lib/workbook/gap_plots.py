@@ -14,6 +14,7 @@ import textwrap
 import numpy as np
 from matplotlib.patches import Rectangle
 
+from lib.gap.result import UNSEEN_POWER
 from lib.workbook.plots import case_axis
 from lib.workbook.words import effect_words, plain
 
@@ -317,6 +318,7 @@ def power_bars(ax, power):
     ax.bar(x, at, 0.6, color="tab:green", alpha=0.7)
     ax.errorbar(x, at, yerr=[at - lo, hi - at], fmt="none", color="k", capsize=3)
     ax.axhline(0.9, color="k", ls="--", lw=1, label="90 %")
+    ax.axhline(UNSEEN_POWER, color="tab:red", ls=":", lw=1, label="cannot see: whole interval below")
     ax.set_xticks(x)
     ax.set_xticklabels([_label(k) for k in names], fontsize=8)
     ax.set_ylim(0, 1.05)

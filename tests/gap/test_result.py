@@ -20,8 +20,19 @@ from lib.gap.inference.posterior import ModelPosterior, prior_shares
 from lib.gap.model import effects
 from lib.gap.model.likelihood import Params
 from lib.gap.model.synth import generate
-from lib.gap.result import VERDICT_KEYS, Calibration, Checks, Detection, Diagnosis, GapMeasure, Naming
+from lib.gap.result import (
+    UNSEEN_POWER,
+    VERDICT_KEYS,
+    Calibration,
+    Checks,
+    Detection,
+    Diagnosis,
+    GapMeasure,
+    Naming,
+)
+from lib.gap.text import unseen_words
 from lib.ranges import BASE, START
+from lib.stats import wilson
 from tests.conftest import run_cli
 from tests.gap.test_answer import hand_made
 
@@ -59,10 +70,14 @@ def test_cli_diagnose_json(tmp_path, accidents, vehicles):
     for eid, p in out["power"].items():
         assert 0.0 <= p["at_top"] <= 1.0 and set(p) == {
             "at_top",
+            "at_top_interval",
+            "tables_at_top",
             "magnitude_50",
             "magnitude_90",
             "accidents_for_90",
         }
+        low, high = p["at_top_interval"]
+        assert low <= p["at_top"] <= high and p["tables_at_top"] >= 1
         assert effects.get(eid).realistic[0] <= out["upper_limits"][eid] <= effects.get(eid).realistic[1]
     assert out["effect"] in ("none", *effects.MENU)
     # The diagnosis under a wrong model (issue 12): the misfit apart from the cause, the verdict,
@@ -217,27 +232,39 @@ def test_the_gap_before_and_after_and_without_a_nested_choice():
     assert none.after_m == none.before_m and none.floor_m == none.baseline_floor_m
 
 
-def test_checks_name_the_effects_the_design_cannot_see():
+def power_at_top(named, tables):
+    return {"at_top": named / tables, "at_top_interval": wilson(named, tables), "tables_at_top": tables}
+
+
+def test_checks_name_the_effects_the_design_cannot_see_only_when_the_whole_interval_is_below_half():
     power = {
-        "struck_rolling": {"at_top": 0.9},
-        "speed_bias": {"at_top": 0.2},
-        "lockup_delay": {"at_top": 0.5},
+        "struck_rolling": power_at_top(18, 20),
+        "speed_bias": power_at_top(2, 20),  # 10 %, interval 3-30 %: cannot see
+        "lockup_delay": power_at_top(10, 20),
+        "speed_friction": power_at_top(1, 4),  # 25 %, yet the interval of 1 of 4 reaches 70 %: not said
+        "restitution_speed": power_at_top(6, 20),  # 30 %, interval 15-52 %: not said
     }
-    assert Checks(1.0, None, "fits", power=power).unseen() == ["speed_bias"]
-    assert Checks(1.0, None, "fits").unseen() == []
+    chk = Checks(1.0, None, "fits", power=power)
+    assert chk.unseen() == ["speed_bias"]
+    assert wilson(6, 20)[1] > UNSEEN_POWER > wilson(2, 20)[1]
+    assert unseen_words(chk) == (
+        "speed_bias (2 of 20, 95 % interval 3%-30%): the synthetic tables at the top of each range that "
+        "named it, the whole interval below one half"
+    )
+    assert Checks(1.0, None, "fits").unseen() == [] and unseen_words(Checks(1.0, None, "fits")) == ""
 
 
 def test_the_summary_says_the_verdict_the_answer_and_what_it_rests_on():
     odd = Anomaly(5, 0.001, True, (1.1, 1.3), False, ("e 1.2 needed",))
     fine = Anomaly(6, 0.4, False, (0.1, 0.3), True, ())
-    power = {"struck_rolling": {"at_top": 0.9}, "speed_bias": {"at_top": 0.2}}
+    power = {"struck_rolling": power_at_top(18, 20), "speed_bias": power_at_top(2, 20)}
     text = diagnosis(anomalies=[odd, fine], power=power).summary()
     assert text.startswith(f"Sim-to-real diagnosis of the 3 accidents: {VERDICT_WORDS['undecided']} ")
     assert "detection p = 0.050" in text and "Most probable: struck_rolling (0.70)" in text
     assert "; named: struck_rolling, r 0.6 - [0.4, 0.8] (90 % credible)" in text
     assert "hardly distinguishable from lockup_delay" in text
     assert "90 % credible set: struck_rolling, lockup_delay, " in text
-    assert "This design cannot see speed_bias (named less than half the time" in text
+    assert "This design cannot see speed_bias (2 of 20, 95 % interval 3%-30%): the synthetic tables" in text
     assert "(left-out predictive p < 0.01): 5; outside every physical parameter: 5." in text
     assert "rests on case(s) 2: without it the statistic falls" in text
     assert "Gap with the model chosen" not in text  # no nested choice measured

@@ -2,8 +2,8 @@
 
 For each menu effect, synthetic tables on the table's own design are drawn from
 the fitted baseline with the effect acting (:mod:`lib.gap.model.synth`, the full
-simulation as truth), half at the top of the effect's realistic range and half
-at magnitudes spread over it, and diagnosed with the same posterior and the
+simulation as truth), :data:`N_POWER` at the top of the effect's realistic range and
+:data:`N_POWER_SPREAD` at magnitudes spread over it, and diagnosed with the same posterior and the
 same critical value as the data (the complete null bank of the detection is
 reused: it is the power curve's point at magnitude 0 and its critical value).
 
@@ -43,6 +43,8 @@ from lib.stats import logistic_points, wilson
 __all__ = [
     "MOST_ACCIDENTS",
     "N_POWER",
+    "N_POWER_SPREAD",
+    "POWER_KEYS",
     "POWER_LEVEL",
     "accidents_for",
     "design_power",
@@ -50,11 +52,17 @@ __all__ = [
     "power_table",
 ]
 
-N_POWER = 4
-"""Tables per effect at the top of its range, and as many spread over it."""
+N_POWER = 20
+"""Tables per effect at the top of its range: the Wilson interval of the share named from 20 is at
+most 0.4 wide, so "cannot see" (its upper end below :data:`lib.gap.result.UNSEEN_POWER`) can be
+said; from 4 tables the interval of 2 of 4 is 0.15-0.85."""
+N_POWER_SPREAD = 4
+"""Tables per effect spread over its range (the power curve's shape)."""
 MOST_ACCIDENTS = 1000
 """Beyond this many accidents the design's power is reported as 'more than'."""
 POWER_LEVEL = 0.9
+POWER_KEYS = ("at_top", "tables_at_top", "magnitude_50", "magnitude_90", "accidents_for_90")
+"""The scalar keys of an effect's power that ``diagnose --json`` carries (beside ``at_top_interval``)."""
 
 
 def _effect_table(args):
@@ -95,7 +103,18 @@ def accidents_for(level, lr_top, excess, critical, n_design):
     return int(np.ceil(n_design * brentq(short, 1.0, most, xtol=1e-4)))
 
 
-def design_power(accidents, vehicles, base, bank, prior, menu=None, n_tables=N_POWER, seed=0, n_jobs=1):
+def design_power(
+    accidents,
+    vehicles,
+    base,
+    bank,
+    prior,
+    menu=None,
+    n_tables=N_POWER,
+    seed=0,
+    n_jobs=1,
+    n_spread=N_POWER_SPREAD,
+):
     """Power of the design for every menu effect (see the module text).
 
     Parameters
@@ -109,24 +128,26 @@ def design_power(accidents, vehicles, base, bank, prior, menu=None, n_tables=N_P
         The models' prior shares (as the diagnosis uses them).
     menu : list of str, optional
     n_tables : int
-        Tables per effect at the top, and as many spread over the range.
+        Tables per effect at the top of the range.
     seed : int
     n_jobs : int
+    n_spread : int
+        Tables per effect spread over the range.
 
     Returns
     -------
     dict
         ``{effect: {"at_top", "at_top_interval", "magnitude_50", "magnitude_90",
-        "accidents_for_90", "tables"}}``.
+        "accidents_for_90", "tables", "tables_at_top"}}``.
     """
     menu = list(effects.MENU) if menu is None else list(menu)
     critical = bank.critical()
     null_named = [named(bf, t, critical, prior) for t, bf in zip(bank.statistics, bank.log_bf, strict=True)]
-    seeds = iter(np.random.SeedSequence(seed).spawn(2 * n_tables * len(menu)))
+    seeds = iter(np.random.SeedSequence(seed).spawn((n_tables + n_spread) * len(menu)))
     plan = []
     for eid in menu:
         low, high = effects.get(eid).realistic
-        spread = low + (high - low) * (np.arange(n_tables) + 0.5) / n_tables
+        spread = low + (high - low) * (np.arange(n_spread) + 0.5) / n_spread
         plan += [(eid, high, True) for _ in range(n_tables)] + [(eid, m, False) for m in spread]
     items = [(accidents, vehicles, base.params, eid, m, next(seeds)) for eid, m, _ in plan]
     results = run_parallel(_effect_table, items, n_jobs=n_jobs)
@@ -148,6 +169,7 @@ def design_power(accidents, vehicles, base, bank, prior, menu=None, n_tables=N_P
             "magnitude_90": None if not np.isfinite(m90) else m90,
             "accidents_for_90": accidents_for(POWER_LEVEL, lr_top, excess, critical, len(accidents)),
             "tables": int(len(rows)),
+            "tables_at_top": int(tops.sum()),
         }
     return out
 
