@@ -340,7 +340,7 @@ def diagnose(
         Level of the credible set, the upper limits and the intervals (strictly between 0 and 1).
     power : bool
         Also measure the design's power (draws every null table and
-        ``n_power`` tables per effect at the top of its range, 4 spread over it).
+        ``n_power`` tables per effect at the top of its range, ``N_POWER_SPREAD`` spread over it).
     n_power : int
     nested : bool
         Also choose a model inside each leave-one-out fold (the gap without

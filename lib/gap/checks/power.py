@@ -54,8 +54,8 @@ __all__ = [
 
 N_POWER = 20
 """Tables per effect at the top of its range: the Wilson interval of the share named from 20 is at
-most 0.4 wide, so "cannot see" (its upper end below :data:`lib.gap.result.UNSEEN_POWER`) can be
-said; from 4 tables the interval of 2 of 4 is 0.15-0.85."""
+most 0.40 wide (10 of 20), so "cannot see" (its upper end below :data:`lib.gap.result.UNSEEN_POWER`:
+at most 5 of 20) can be said; from 4 tables the interval of 2 of 4 is 0.15-0.85."""
 N_POWER_SPREAD = 4
 """Tables per effect spread over its range (the power curve's shape)."""
 MOST_ACCIDENTS = 1000

@@ -284,12 +284,12 @@ class SharedPosterior:
     """The shared parameters' posterior: Laplace's normals in logit coordinates, reweighted.
 
     ``theta = low + span * expit(u)``. At magnitude node ``k`` Laplace gives a normal in ``u``
-    (``modes[k]``, ``covariances[k]``: the inverse curvature, no wider than the prior); ``weights[k]``
-    is the node's share of the magnitude's posterior (1 node for the baseline). The normals are
-    biased where the posterior is skewed in ``u`` (in simulation-based calibration the truth of
-    ``tau`` lay above their 90 % quantile in 38 % of 60 runs), so :meth:`cdf` reweights: at each
-    node, Student-t draws (4 dof, 1.5 times Laplace's scale) weighted by the exact posterior over
-    the proposal (self-normalised), made once with a fixed seed. :meth:`laplace_cdf`: the normals'.
+    (``modes[k]``, ``covariances[k]``, see :func:`_covariance`); ``weights[k]`` is the node's share of
+    the magnitude's posterior from Laplace's log Z (1 node for the baseline). The normals are biased
+    where the posterior is skewed in ``u`` (SBC at commit 74eac4b: ``tau``'s truth above their 90 %
+    quantile in 23 of 60 runs), so :meth:`cdf` reweights within each node: Student-t draws (4 dof,
+    1.5 times Laplace's scale) weighted by the exact posterior over the proposal, self-normalised,
+    made once with seed 0; the nodes keep Laplace's weights. :meth:`laplace_cdf`: the normals'.
     """
 
     names: tuple
@@ -302,7 +302,7 @@ class SharedPosterior:
     design: object = field(repr=False, compare=False, default=None)
     effect: str = "none"
     magnitudes: np.ndarray = field(default_factory=lambda: np.zeros(1))
-    _draws: dict = field(default_factory=dict, repr=False, compare=False)
+    _draws: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
     def of(cls, space, design, effect, magnitudes, modes, curvatures, log_weights):
@@ -312,18 +312,8 @@ class SharedPosterior:
             return None
         covariances = np.array([_covariance(c) for c in curvatures])
         w = np.exp(np.asarray(log_weights, float) - np.max(log_weights))
-        return cls(
-            space.names,
-            space.low,
-            space.span,
-            np.array(modes),
-            covariances,
-            w / w.sum(),
-            space,
-            design,
-            effect,
-            np.asarray(magnitudes, float),
-        )
+        laplace = (space.names, space.low, space.span, np.array(modes), covariances, w / w.sum())
+        return cls(*laplace, space, design, effect, np.asarray(magnitudes, float))
 
     @property
     def scales(self):
@@ -357,6 +347,8 @@ class SharedPosterior:
 
     def reweighted(self, n=IMPORTANCE_DRAWS, seed=0):
         """The draws ``theta`` (m, parameters) [their units] and their normalised weights (m,)."""
+        if self.design is None:
+            raise ValueError("this SharedPosterior has no design to reweight on: use laplace_cdf")
         if (n, seed) not in self._draws:
             self._draws[(n, seed)] = self._reweight(n, seed)
         return self._draws[(n, seed)]
@@ -379,8 +371,8 @@ class SharedPosterior:
 
 
 def _covariance(curvature):
-    """The inverse curvature, capped at the logistic prior's variance (pi^2 / 3) along a direction
-    where the posterior is flat or not log-concave: a proper normal, no wider than the prior."""
+    """The inverse curvature, capped at the logistic prior's variance pi^2 / 3 along any direction
+    curving less than 3 / pi^2 (weakly, flat or downward): a proper proposal for the reweighting."""
     w, v = np.linalg.eigh(0.5 * (curvature + curvature.T))
     cov = (v / np.maximum(w, 3.0 / math.pi**2)) @ v.T
     return 0.5 * (cov + cov.T)

@@ -15,9 +15,9 @@ together.
 
 The posterior of the shared parameters is Laplace's normals in logit coordinates at the
 magnitude's nodes, importance-reweighted by the exact posterior
-(:class:`lib.gap.inference.laplace.SharedPosterior`): on 60 runs the normals alone gave rank
-uniformity p of 3e-9 for ``tau`` and 7e-6 for ``sigma_d`` (skewed posteriors, their medians above
-the modes), the reweighted ones 0.74 and 0.18.
+(:class:`lib.gap.inference.laplace.SharedPosterior`): at commit 74eac4b, on 60 runs of seed 0, the
+normals alone gave rank uniformity p of 3e-9 for ``tau`` and 7e-6 for ``sigma_d`` (skewed
+posteriors, their medians above the modes), the reweighted ones 0.74 and 0.18.
 """
 
 from __future__ import annotations

@@ -118,8 +118,16 @@ def test_the_reweighted_posterior_agrees_with_a_wide_independent_importance_samp
                 value = ref_theta[order, j][np.searchsorted(np.cumsum(ref_w[order]), q)]
                 tolerance = 4 * math.sqrt(q * (1 - q) * (1 / ess + 1 / ref_ess))
                 assert np.sum(w[theta[:, j] <= value]) == pytest.approx(q, abs=tolerance), (n, j, q)
+    # The reweighting is what moves it to the reference: Laplace's normals are off at the medians.
+    for j, name in enumerate(post.names):
+        order = np.argsort(ref_theta[:, j])
+        median = ref_theta[order, j][np.searchsorted(np.cumsum(ref_w[order]), 0.5)]
+        if name in ("mu_icy", "tau"):
+            assert abs(post.cdf(name, median) - 0.5) < abs(post.laplace_cdf(name, median) - 0.5) - 0.05
     again = effect_evidence(design, "none", base.params).shared
     assert again.cdf("tau", 0.3) == post.cdf("tau", 0.3)  # the draws' seed is fixed
+    with pytest.raises(ValueError, match="no design to reweight on: use laplace_cdf"):
+        one_node(0.0, 1.0).cdf("x", 0.5)
 
 
 def test_log_posterior_many_equals_the_point_by_point_value(accidents, vehicles):
