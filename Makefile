@@ -75,5 +75,5 @@ refresh: install
 	$(BIN)/python -m lib refresh
 
 clean:
-	rm -rf reports .reports-build-* .reports-failed .reports-old .numba-cache
+	rm -rf reports .reports-build-* .reports-failed .reports-old .numba-cache .workbook-cache
 	find lib -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -7,7 +7,8 @@ import pytest
 from tests.conftest import ROOT
 
 DOCS = ["README.md", "data/README.md", "docs/paper.md"]
-GENERATED = {"reports", "case_files", ".numba-cache", ".venv", ".venv-pycrash"}  # made by running it
+# made by running it
+GENERATED = {"reports", "case_files", ".numba-cache", ".workbook-cache", ".venv", ".venv-pycrash"}
 
 
 def references(text):

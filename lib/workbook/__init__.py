@@ -10,6 +10,7 @@ Modules
 ``closing``     the numbered notebooks' closing "Found" sections, written from their results
                 (``closing_tarm``: those of notebooks 03 and 04)
 ``index_page``  ``reports/index.html``: what was found, the claims, the figures, the pages
+``cache``       long results (notebook 08's runs) kept under a key of the lib sources, table and settings
 ``bench``       ``python -m lib bench``: speed and memory against the targets
 ``bench_peer``  the open-source peer (pycrash), run in its own environment
 ``reference_sim`` the same accident integrated by solve_ivp (the simulator's reference)

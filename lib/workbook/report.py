@@ -1,10 +1,10 @@
 """The report: every numbered notebook through papermill, then ``reports/``.
 
-Papermill has no folder mode, so this one runner executes
-``notebooks/NN_*.ipynb`` in order (``python -m lib report``, ``make report``).
-It builds into a temporary folder beside ``reports/`` and replaces
-``reports/`` only when every notebook succeeded; a failing notebook stops the
-run with the notebook and cell named, and the previous report stays intact.
+Papermill has no folder mode, so this one runner executes ``notebooks/NN_*.ipynb`` in order
+(``python -m lib report``, ``make report``). It builds into a temporary folder beside ``reports/``
+and replaces ``reports/`` only when every notebook succeeded (``make campaign``'s results carried
+over); a failing notebook stops the run with the notebook and cell named, and the previous report
+stays intact.
 
 Each notebook receives ``output_dir`` (where it writes its figures as PNG and
 SVG, their captions and its claim rows) and, for the full report, the
@@ -40,6 +40,7 @@ from lib.targets import (
     ORACLE_TABLES,
     SBC_RUNS,
 )
+from lib.workbook.cache import keep_campaign
 from lib.workbook.index_page import write_index
 from lib.workbook.words import plain
 
@@ -502,8 +503,7 @@ def build_report(fast=False, out=None, only=None):
         print("report: no numbered notebooks found", file=sys.stderr)
         return 1
     out.parent.mkdir(parents=True, exist_ok=True)
-    build = Path(tempfile.mkdtemp(prefix=".reports-build-", dir=out.parent))
-    _readable(build)
+    _readable(build := Path(tempfile.mkdtemp(prefix=".reports-build-", dir=out.parent)))
     kernel = kernel_name()
     print(f"report: {len(books)} notebooks, kernel {kernel}, building in {build}", flush=True)
     pages = []
@@ -540,12 +540,12 @@ def build_report(fast=False, out=None, only=None):
             return 1
         nb = _record_final_folder(nb, params, out.resolve(), kernel)
         nbformat.write(nb, str(executed))
-        page = build / f"{book.stem}.html"
-        title = title_of(nb, book.stem)
+        page, title = build / f"{book.stem}.html", title_of(nb, book.stem)
         export_html(nb, page, title, index_link=True)
         pages.append((book.stem, title, page.name, executed.name))
         print(f"[{number}/{len(books)}] {book.name} done in {time.perf_counter() - t0:.1f} s", flush=True)
     write_index(build, pages, fast=fast)
+    keep_campaign(out, build)
     # Swap in the new report only now that every notebook succeeded.
     old = out.parent / ".reports-old"
     shutil.rmtree(old, ignore_errors=True)
