@@ -26,7 +26,8 @@ report-fast: install
 	$(BIN)/python -m lib report --fast
 
 # The full campaign, every scenario at the run counts of lib/targets.py, stored under reports/
-# (its runs as CSV, its summary as JSON). SCHEDULER=tcp://host:port runs it on a Dask cluster.
+# (its runs as CSV, its summary as JSON), its runs also under .workbook-cache where the report's
+# notebook 08 reads them. SCHEDULER=tcp://host:port runs it on a Dask cluster.
 SCHEDULER    ?=
 CAMPAIGN_DIR := reports/campaign
 campaign: install

@@ -53,6 +53,7 @@ from lib.tarm import reconstruct
 from lib.traditional import traditional_table
 from lib.vehicle import vehicles_from_table
 from lib.workbook.bench import run as run_bench
+from lib.workbook.cache import CACHE_DIR, cached_call
 from lib.workbook.report import build_report, case_page, export_html, print_pdf, refresh_notebooks
 from lib.workbook.stress import KEYS as STRESS_KEYS
 from lib.workbook.stress import run_stress
@@ -140,7 +141,6 @@ def cmd_diagnose(args):
 
 
 def cmd_synth(args):
-
     accidents, vehicles = _load(args, winter_only="the generator")
     try:
         table, truth, latents = generate(
@@ -162,7 +162,6 @@ def cmd_synth(args):
 
 
 def cmd_campaign(args):
-
     accidents, vehicles = _load(args, winter_only="the campaign")
     if args.out:
         refuse_overwrite([args.out], args.force)
@@ -174,26 +173,35 @@ def cmd_campaign(args):
         "n_jobs": args.jobs,
         "scheduler": args.scheduler,
     }
-    out, frames = {}, []
+    out, frames, cached = {}, [], {}
+    store = None if args.no_cache else CACHE_DIR
+
+    def runs_of(scenario, function, **kwargs):  # read back when stored (by notebook 08 too)
+        got = cached_call(function, accidents, vehicles, cache_dir=store, **common, **kwargs)
+        cached[scenario] = got.words()
+        print(f"campaign {scenario}: {got.words()}", file=sys.stderr)
+        return got.value
+
     if "menu" in scenarios:
-        results = run_campaign(accidents, vehicles, n_runs=args.runs, **common)
+        results = runs_of("menu", run_campaign, n_runs=args.runs)
         summary = summarize(results)
         out.update(metrics=summary["metrics"], confusion=summary["confusion"].to_dict())
         out.update({key: summary[key] for key in ("log_skill", "brier_skill", "yardstick")})
         frames.append(results.assign(scenario="menu"))
     if "sbc" in scenarios:
-        runs = sbc.run_sbc(accidents, vehicles, n_runs=args.sbc_runs, **common)
+        runs = runs_of("sbc", sbc.run_sbc, n_runs=args.sbc_runs)
         out["sbc"] = sbc.summarize_sbc(runs)["uniformity_p"]
         frames.append(runs.assign(scenario="sbc"))
     if "contaminated" in scenarios:
-        runs = contaminated.run_contaminated(accidents, vehicles, **common)
+        runs = runs_of("contaminated", contaminated.run_contaminated)
         bad = contaminated.summarize_contaminated(runs)
         out["contaminated"] = {k: v for k, v in bad.items() if k != "per_error"}
         frames.append(runs.assign(scenario="contaminated"))
     if "wrong-models" in scenarios:
-        runs = wrong_models.run_misspecified(accidents, vehicles, **common)
+        runs = runs_of("wrong-models", wrong_models.run_misspecified)
         out["wrong_models"] = records(wrong_models.summarize_misspecified(runs))
         frames.append(runs.assign(scenario="wrong-models"))
+    out["cache"] = cached
     if args.out:
         write_atomic(args.out, pd.concat(frames, ignore_index=True).to_csv(index=False))
     if args.json:
@@ -204,7 +212,6 @@ def cmd_campaign(args):
 
 
 def cmd_bench(args):
-
     if args.keep_report:
         refuse_overwrite([args.keep_report], False)
     result = run_bench(quick=args.quick, progress=not args.json, keep_report=args.keep_report)
@@ -229,7 +236,6 @@ def cmd_bench(args):
 
 
 def cmd_stress(args):
-
     result = run_stress(args.n, args.seed)
     if args.json:
         print_json(result)
@@ -533,6 +539,7 @@ def build_parser():
     p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
     p.add_argument("--out", default=None, help="CSV of the runs")
     p.add_argument("--force", action="store_true", help="overwrite --out")
+    p.add_argument("--no-cache", action="store_true", help="compute every run, read and store nothing")
     p.add_argument("--json", action="store_true")
     p.add_argument("--data", default=None)
     p.add_argument("--vehicles", default=None)

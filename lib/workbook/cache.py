@@ -19,6 +19,7 @@ half-written entry. The folder, ``.workbook-cache/`` in the workbook's folder, i
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 import shutil
@@ -33,8 +34,8 @@ from lib.csvfiles import ROOT
 
 __all__ = ["CACHE_DIR", "NOT_IN_KEY", "Cached", "cached_call", "call_key", "keep_campaign", "sources_digest"]
 
-CACHE_DIR = ROOT / ".workbook-cache"
-"""Where results are kept (ignored by git)."""
+CACHE_DIR = Path(os.environ.get("WORKBOOK_CACHE", ROOT / ".workbook-cache"))
+"""Where results are kept (ignored by git); the environment variable ``WORKBOOK_CACHE`` moves it."""
 
 NOT_IN_KEY = frozenset({"n_jobs", "scheduler", "progress"})
 """Keyword arguments left out of the key: they change how a result is computed, not what it is."""
@@ -75,6 +76,10 @@ def _frame_digest(frame):
 def call_key(function, frames, params, lib_dir=LIB_DIR):
     """The key of ``function(*frames, **params)`` at the library's present sources.
 
+    The call is bound to the function's signature with its defaults applied, so a keyword given
+    at its default value and one left out give the same key (``make campaign`` and notebook 08
+    call the same runs in different words).
+
     Parameters
     ----------
     function : callable
@@ -85,7 +90,10 @@ def call_key(function, frames, params, lib_dir=LIB_DIR):
         Keyword arguments; those in :data:`NOT_IN_KEY` are left out. Values must be plain
         (numbers, strings, None, lists): anything else is refused rather than keyed by its ``repr``.
     """
-    kept = {k: v for k, v in params.items() if k not in NOT_IN_KEY}
+    bound = inspect.signature(function).bind(*frames, **params)
+    bound.apply_defaults()
+    tables = {k: _frame_digest(v) for k, v in bound.arguments.items() if isinstance(v, pd.DataFrame)}
+    kept = {k: v for k, v in bound.arguments.items() if k not in NOT_IN_KEY and k not in tables}
     try:
         params_text = json.dumps(kept, sort_keys=True)
     except TypeError as exc:
@@ -93,7 +101,7 @@ def call_key(function, frames, params, lib_dir=LIB_DIR):
     record = {
         "function": f"{function.__module__}.{function.__qualname__}",
         "lib": sources_digest(lib_dir),
-        "frames": [_frame_digest(f) for f in frames],
+        "frames": tables,
         "params": params_text,
     }
     return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()

@@ -16,6 +16,10 @@ def _summed(frame, *, scale, n_jobs=1, progress=False):
     return frame * scale
 
 
+def _scaled_twice(frame, *, scale):
+    return frame * scale * 2
+
+
 @pytest.fixture
 def table():
     return pd.DataFrame({"case": [1, 2, 3], "d_m": [0.0, 4.5, 12.25]})
@@ -43,13 +47,27 @@ def test_a_change_in_what_made_the_result_gives_a_new_key(table, change):
         edited.loc[1, "d_m"] = 4.6
         other = cache.call_key(_summed, [edited], {"scale": 2.0})
     else:
-        other = cache.call_key(test_table_identity_includes_column_names, [table], {"scale": 2.0})
+        other = cache.call_key(_scaled_twice, [table], {"scale": 2.0})
     assert other != base
+
+
+def test_a_keyword_at_its_default_and_one_left_out_give_the_same_key(table):
+    assert cache.call_key(_summed, [table], {"scale": 2.0}) == cache.call_key(
+        _summed, [table], {"scale": 2.0, "n_jobs": 1, "progress": False}
+    )
+    assert cache.call_key(_with_default, [table], {}) == cache.call_key(_with_default, [table], {"runs": 200})
+    assert cache.call_key(_with_default, [table], {}) != cache.call_key(_with_default, [table], {"runs": 60})
+
+
+def _with_default(frame, runs=200):
+    return frame.head(runs)
 
 
 def test_table_identity_includes_column_names(table):
     renamed = table.rename(columns={"d_m": "d1_m"})
-    assert cache.call_key(_summed, [table], {}) != cache.call_key(_summed, [renamed], {})
+    assert cache.call_key(_summed, [table], {"scale": 1.0}) != cache.call_key(
+        _summed, [renamed], {"scale": 1.0}
+    )
 
 
 def test_an_edit_anywhere_in_the_sources_gives_a_new_digest(tmp_path):

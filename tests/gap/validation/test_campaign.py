@@ -1,5 +1,7 @@
 """The withheld-effect campaign (lib.gap.validation.campaign): its plan, its determinism across backends."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -77,3 +79,26 @@ def test_the_prior_of_none_is_the_share_of_null_runs_in_the_menu():
     assert prior_none_of(specs) == pytest.approx(sum(s.effect == "none" for s in specs) / len(in_menu))
     assert [s.run for s in specs] == list(range(30)) and all(s.n == 18 for s in specs)
     assert all(s.magnitude == s.truth.magnitude and s.noise_scale == s.truth.noise_scale for s in specs)
+
+
+def test_make_campaigns_runs_are_stored_under_the_key_notebook_08_asks_for(tmp_path, monkeypatch):
+    from lib import data
+    from lib.gap import sbc
+    from lib.workbook.cache import call_key
+
+    monkeypatch.setenv("WORKBOOK_CACHE", str(tmp_path))
+    first = run_cli("campaign", "--scenario", "sbc", "--sbc-runs", "2", "--json")
+    assert first.returncode == 0, first.stderr
+    again = run_cli("campaign", "--scenario", "sbc", "--sbc-runs", "2", "--json", "--jobs", "1")
+    assert again.returncode == 0, again.stderr
+    computed, read = json.loads(first.stdout), json.loads(again.stdout)
+    # notebook 08's call, in its own words (keywords at their defaults given or left out)
+    key = call_key(
+        sbc.run_sbc,
+        [data.load_accidents(), data.load_vehicles()],
+        {"n_runs": 2, "seed": 0, "n_boot": 19, "n_jobs": -1, "progress": False},
+    )
+    assert computed["cache"] == {"sbc": f"computed (key {key[:12]})"}
+    assert read["cache"] == {"sbc": f"from cache (key {key[:12]})"}
+    assert read["sbc"] == computed["sbc"] and (tmp_path / f"{key}.joblib").exists()
+    assert "--no-cache" in run_cli("campaign", "--help").stdout
