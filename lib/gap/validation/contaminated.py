@@ -22,6 +22,7 @@ import pandas as pd
 
 from lib.data import DISTANCE_STEP_M
 from lib.gap.checks.anomalies import ANOMALY_P, leave_one_out_p_values
+from lib.gap.diagnosis import check_options
 from lib.gap.model import effects
 from lib.gap.model.synth import table_from_truth
 from lib.gap.validation.campaign import RunSpec, diagnose_row, prior_none_of, run_rows, stratified_truths
@@ -151,6 +152,7 @@ def run_contaminated(
         then True; the spoilt row adds ``gross_error``, ``contaminated_case`` and that accident's
         left-out predictive ``contaminated_p`` and ``contaminated_flagged``.
     """
+    check_options(n_boot)  # refused before a run starts, not in its worker
     planned = plan_contaminated(n_null, n_menu, seed, n)
     prior_none = prior_none_of([spec for spec, _ in planned])
     items = [

@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from lib.gap.diagnosis import check_options
 from lib.gap.model import effects
 from lib.gap.model.synth import Truth
 from lib.gap.validation.campaign import RunSpec, run_one, run_rows
@@ -58,6 +59,7 @@ def plan_sbc(n_runs=60, seed=0, n=18):
 
 def run_sbc(accidents, vehicles, n_runs=60, seed=0, n_boot=19, n=18, n_jobs=1, progress=True, scheduler=None):
     """The SBC runs diagnosed blind (:func:`lib.gap.validation.campaign.run_one`'s rows)."""
+    check_options(n_boot)  # refused before a run starts, not in its worker
     specs = plan_sbc(n_runs, seed, n)
     items = [(s, accidents, vehicles, n_boot, PRIOR_NONE, None, False) for s in specs]
     return run_rows(run_one, items, PRIOR_NONE, n_jobs, scheduler, "sbc" if progress else None)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from lib.gap.diagnosis import check_options
 from lib.gap.model import effects
 from lib.gap.model.misspecify import MISSPECIFICATIONS, at_edges
 from lib.gap.validation.campaign import RunSpec, prior_none_of, run_one, run_rows, stratified_truths
@@ -70,6 +71,7 @@ def run_misspecified(
 
     The prior of ``none`` told to the diagnosis is the plan's share of null runs.
     """
+    check_options(n_boot)  # refused before a run starts, not in its worker
     specs = plan_misspecified(n_null, n_menu, seed, n)
     prior_none = prior_none_of(specs)
     items = [(s, accidents, vehicles, n_boot, prior_none, None, robust) for s in specs]

@@ -102,3 +102,28 @@ def test_make_campaigns_runs_are_stored_under_the_key_notebook_08_asks_for(tmp_p
     assert read["cache"] == {"sbc": f"from cache (key {key[:12]})"}
     assert read["sbc"] == computed["sbc"] and (tmp_path / f"{key}.joblib").exists()
     assert "--no-cache" in run_cli("campaign", "--help").stdout
+
+
+@pytest.mark.parametrize("runner", ["campaign", "sbc", "contaminated", "wrong_models"])
+def test_every_scenario_refuses_too_few_null_tables_before_any_run(accidents, vehicles, runner, monkeypatch):
+    from lib.data import DataError
+    from lib.gap import contaminated, sbc, wrong_models
+    from lib.gap.validation import campaign as campaign_module
+
+    def started(*args, **kwargs):
+        raise AssertionError("a run started before the options were checked")
+
+    for module in (campaign_module, sbc, contaminated, wrong_models):
+        monkeypatch.setattr(module, "run_rows", started, raising=False)
+    monkeypatch.setattr(campaign_module, "run_parallel", started)
+    monkeypatch.setattr(campaign_module.semi_oracle, "calibrate", started)
+
+    run = {
+        "campaign": campaign.run_campaign,
+        "sbc": sbc.run_sbc,
+        "contaminated": contaminated.run_contaminated,
+        "wrong_models": wrong_models.run_misspecified,
+    }[runner]
+    one_line = r"^bootstrap 4: the detection test at 5 % needs at least 19 null tables$"
+    with pytest.raises(DataError, match=one_line):
+        run(accidents, vehicles, n_boot=4, progress=False)
