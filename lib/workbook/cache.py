@@ -6,9 +6,11 @@ second report with nothing changed need not run them again. The key is the SHA-2
 - every ``*.py`` file under ``lib/`` (its path and bytes): an edit anywhere in the library,
   including a module a compiled kernel calls, gives a new key (numba's own cache does not notice
   such an edit, which is why the key does not rely on function code alone);
-- each table passed in (its columns, index and values);
+- the versions of Python and of the numerical packages (:data:`PACKAGES`);
+- each table passed in (its columns, dtypes, index and values);
 - the function's qualified name and its keyword arguments, except those that cannot change the
   result (the number of workers, the scheduler, progress printing: the runs carry their own seeds).
+  With a Dask scheduler the key is the local sources': the workers must run the same checkout.
 
 A stored result is read back with joblib; one that cannot be read is computed again and replaced.
 It is written to a temporary file and renamed into place, so an interrupted write leaves no
@@ -23,8 +25,10 @@ import inspect
 import json
 import os
 import shutil
+import sys
 import tempfile
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 
 import joblib
@@ -32,10 +36,24 @@ import pandas as pd
 
 from lib.csvfiles import ROOT
 
-__all__ = ["CACHE_DIR", "NOT_IN_KEY", "Cached", "cached_call", "call_key", "keep_campaign", "sources_digest"]
+__all__ = [
+    "CACHE_DIR",
+    "NOT_IN_KEY",
+    "PACKAGES",
+    "Cached",
+    "cached_call",
+    "call_key",
+    "keep_campaign",
+    "sources_digest",
+    "versions",
+]
 
-CACHE_DIR = Path(os.environ.get("WORKBOOK_CACHE", ROOT / ".workbook-cache"))
-"""Where results are kept (ignored by git); the environment variable ``WORKBOOK_CACHE`` moves it."""
+CACHE_DIR = ROOT / os.environ.get("WORKBOOK_CACHE", ".workbook-cache")
+"""Where results are kept (ignored by git); ``WORKBOOK_CACHE`` moves it (a relative path from the
+workbook's folder, so notebooks, run from ``notebooks/``, and ``make campaign`` share one folder)."""
+
+PACKAGES = ("numpy", "scipy", "pandas", "numba", "joblib", "dynesty")
+"""Packages whose versions are in the key: an upgrade can change a result without a change in lib."""
 
 NOT_IN_KEY = frozenset({"n_jobs", "scheduler", "progress"})
 """Keyword arguments left out of the key: they change how a result is computed, not what it is."""
@@ -69,8 +87,15 @@ def sources_digest(lib_dir=LIB_DIR):
 
 
 def _frame_digest(frame):
+    # The values' hash treats bool and int, or category and str, alike: the dtypes and names go in too.
+    layout = repr((list(frame.columns), [str(t) for t in frame.dtypes], list(frame.index.names)))
     rows = pd.util.hash_pandas_object(frame, index=True).to_numpy()
-    return hashlib.sha256(repr(list(frame.columns)).encode() + rows.tobytes()).hexdigest()
+    return hashlib.sha256(layout.encode() + rows.tobytes()).hexdigest()
+
+
+def versions():
+    """Python's and :data:`PACKAGES`' versions, as the key holds them."""
+    return {"python": sys.version, **{name: metadata.version(name) for name in PACKAGES}}
 
 
 def call_key(function, frames, params, lib_dir=LIB_DIR):
@@ -101,6 +126,7 @@ def call_key(function, frames, params, lib_dir=LIB_DIR):
     record = {
         "function": f"{function.__module__}.{function.__qualname__}",
         "lib": sources_digest(lib_dir),
+        "versions": versions(),
         "frames": tables,
         "params": params_text,
     }
@@ -147,5 +173,5 @@ def keep_campaign(out, build):
     target = Path(build) / "campaign"
     if not stored.is_dir() or target.exists():
         return None
-    shutil.copytree(stored, target)
+    shutil.copytree(stored, target, ignore=shutil.ignore_patterns("*.part"))  # a campaign still writing
     return target

@@ -63,6 +63,14 @@ def _with_default(frame, runs=200):
     return frame.head(runs)
 
 
+def test_a_dtype_or_a_package_version_gives_a_new_key(table, monkeypatch):
+    flags = pd.DataFrame({"flag": [True, False]})
+    base = cache.call_key(_summed, [flags], {"scale": 1.0})
+    assert cache.call_key(_summed, [flags.astype(int)], {"scale": 1.0}) != base  # equal value hashes
+    monkeypatch.setattr(cache, "versions", lambda: {"numpy": "0.0"})
+    assert cache.call_key(_summed, [flags], {"scale": 1.0}) != base
+
+
 def test_table_identity_includes_column_names(table):
     renamed = table.rename(columns={"d_m": "d1_m"})
     assert cache.call_key(_summed, [table], {"scale": 1.0}) != cache.call_key(
@@ -120,3 +128,7 @@ def test_a_new_report_keeps_the_full_campaigns_results(tmp_path):
     assert (copied / "summary.json").read_text() == '{"runs": 200}'
     assert (out / "campaign" / "summary.json").exists()  # copied, not moved
     assert cache.keep_campaign(tmp_path / "no-report", build) is None
+    (out / "campaign" / "summary.json.part").write_text("{")  # make campaign still writing
+    later = tmp_path / ".reports-build-y"
+    later.mkdir()
+    assert sorted(p.name for p in cache.keep_campaign(out, later).iterdir()) == ["summary.json"]

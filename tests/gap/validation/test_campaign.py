@@ -81,6 +81,7 @@ def test_the_prior_of_none_is_the_share_of_null_runs_in_the_menu():
     assert all(s.magnitude == s.truth.magnitude and s.noise_scale == s.truth.noise_scale for s in specs)
 
 
+@pytest.mark.slow
 def test_make_campaigns_runs_are_stored_under_the_key_notebook_08_asks_for(tmp_path, monkeypatch):
     from lib import data
     from lib.gap import sbc
