@@ -113,14 +113,14 @@ def default_mode(directory=False):
 
 
 def write_atomic(path, text):
-    """Write ``text`` to ``path`` through a temporary file beside it: never half a file.
+    """Write ``text`` (str, or bytes) to ``path`` through a temporary file beside it: never half a file.
 
     The file gets the mode of any new file (``mkstemp`` would leave it 600).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as handle:
+    with os.fdopen(fd, "wb" if isinstance(text, bytes) else "w") as handle:
         handle.write(text)
     os.chmod(tmp, default_mode())
     os.replace(tmp, path)

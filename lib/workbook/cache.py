@@ -13,7 +13,7 @@ second report with nothing changed need not run them again. The key is the SHA-2
   With a Dask scheduler the key is the local sources': the workers must run the same checkout.
 
 A stored result is read back with joblib; one that cannot be read is computed again and replaced.
-It is written to a temporary file and renamed into place, so an interrupted write leaves no
+It is written through :func:`lib.csvfiles.write_atomic`, so an interrupted write leaves no
 half-written entry. The folder, ``.workbook-cache/`` in the workbook's folder, is not under
 ``reports/`` (a new report replaces that folder whole) and is not in git; ``make clean`` removes it.
 """
@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import io
 import json
 import os
 import shutil
 import sys
-import tempfile
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -34,7 +34,7 @@ from pathlib import Path
 import joblib
 import pandas as pd
 
-from lib.csvfiles import ROOT
+from lib.csvfiles import ROOT, write_atomic
 
 __all__ = [
     "CACHE_DIR",
@@ -150,15 +150,9 @@ def cached_call(function, *frames, cache_dir=CACHE_DIR, **params):
         except Exception:  # a damaged entry is recomputed and replaced, never trusted
             pass
     value = function(*frames, **params)
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(prefix=f".{key[:12]}-", suffix=".part", dir=cache_dir)
-    os.close(handle)
-    try:
-        joblib.dump(value, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    buffer = io.BytesIO()
+    joblib.dump(value, buffer)
+    write_atomic(path, buffer.getvalue())
     return Cached(value, key, False)
 
 
