@@ -40,6 +40,7 @@ GAP = {
     "bounds",
     "breakdown",
     "campaign",
+    "checked_diagnosis",
     "closing",
     "contaminated",
     "crash_tests",
@@ -265,6 +266,7 @@ def test_imports_run_one_way_inside_gap():
         "result": 3,
         "text": 3,
         "closing": 3,
+        "study": 3,
         "validation": 4,
     }
     for path in (LIB / "gap").rglob("*.py"):

@@ -89,6 +89,7 @@ Layout, in the order the method runs (each subpackage lists its modules):
 ``error_models``  the recorded distances' error models (Gaussian, Student-t, an outlier component),
                   each one's evidences over the menu
 ``diagnosis``     the diagnosis in stages: detect, calibrate, name, measure the gap, check (:func:`diagnose`)
+``study``         the diagnosis, its sampler check and its sensitivity in one call (notebook 07, cached)
 ``result``        what each stage found, and the whole answer (:class:`Diagnosis`: text, JSON, record)
 ``text``          the answer in words, built from the run (the summary, the index's "What we found")
 ``closing``       notebook 07's closing section, built from the run
@@ -136,6 +137,7 @@ from lib.gap.model import effects, synth
 from lib.gap.model.design import Design, design_from_table
 from lib.gap.model.likelihood import Params, forward, loglik, loglik_and_grad, predict, speed_posterior
 from lib.gap.result import Diagnosis
+from lib.gap.study import checked_diagnosis
 from lib.gap.validation import campaign, contaminated, sbc, scoring, semi_oracle, skill, wrong_models
 from lib.ranges import BASE, PHYSICAL, PLAUSIBLE, START
 
@@ -161,6 +163,7 @@ __all__ = [
     "bounds",
     "breakdown",
     "campaign",
+    "checked_diagnosis",
     "closing",
     "contaminated",
     "crash_tests",

@@ -1,7 +1,8 @@
 """Long results kept on disk under a key of everything that made them.
 
-The campaign's runs (notebook 08) take minutes and are deterministic for a given seed, so a
-second report with nothing changed need not run them again. The key is the SHA-256 of
+The campaign's runs (notebook 08) and the diagnosis with its sampler check
+(:func:`lib.gap.study.checked_diagnosis`, notebook 07) take minutes and are deterministic for a
+given seed, so a second report with nothing changed need not run them again. The key is the SHA-256 of
 
 - every ``*.py`` file under ``lib/`` (its path and bytes): an edit anywhere in the library,
   including a module a compiled kernel calls, gives a new key (numba's own cache does not notice
