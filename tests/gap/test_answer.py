@@ -212,7 +212,9 @@ def test_the_nested_sampler_agrees_with_laplace_on_the_bayes_factors(
         base = fit(d)
     else:
         d, base = clean_and_dirty["dirty"]
-    checked = answer_module.sampler_check(model_space(d, base.params, menu=MENU), d, n_jobs=-1)
+    # 200 live points, half the notebook's: each run's error grows by about 1.4 (0.16-0.21 nats
+    # expected from 0.11-0.15 at 400), still under the 0.3 asserted, at half the time.
+    checked = answer_module.sampler_check(model_space(d, base.params, menu=MENU), d, nlive=200, n_jobs=-1)
     h = checked.hypotheses
     ref = h[(h["error_model"] == "gauss") & (h["effect"] == "none")].iloc[0]
     delta = (h["log_evidence_laplace"] - ref["log_evidence_laplace"]) - (
