@@ -115,15 +115,20 @@ def default_mode(directory=False):
 def write_atomic(path, text):
     """Write ``text`` (str, or bytes) to ``path`` through a temporary file beside it: never half a file.
 
-    The file gets the mode of any new file (``mkstemp`` would leave it 600).
+    The file gets the mode of any new file (``mkstemp`` would leave it 600). A write that fails
+    (a full disk) leaves ``path`` as it was and removes the temporary file.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "wb" if isinstance(text, bytes) else "w") as handle:
-        handle.write(text)
-    os.chmod(tmp, default_mode())
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "wb" if isinstance(text, bytes) else "w") as handle:
+            handle.write(text)
+        os.chmod(tmp, default_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        os.remove(tmp)
+        raise
 
 
 def jsonable(value):

@@ -175,3 +175,14 @@ def test_write_atomic_gives_the_mode_of_a_new_file(tmp_path):
     finally:
         os.umask(old)
     assert (tmp_path / "out.csv").stat().st_mode & 0o777 == 0o644  # mkstemp alone gives 600
+
+
+def test_a_failed_atomic_write_keeps_the_old_file_and_leaves_no_temporary_file(tmp_path):
+    from lib.data import write_atomic
+
+    target = tmp_path / "entry.joblib"
+    write_atomic(target, b"old")
+    with pytest.raises(TypeError):
+        write_atomic(target, 12)  # neither str nor bytes: the write itself fails, as on a full disk
+    assert target.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["entry.joblib"]
